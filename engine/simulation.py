@@ -1,0 +1,313 @@
+"""The user-facing driver: particle sets in, frames of state and diagnostics out.
+
+    sim = Simulation(Domain(dim=2, size=(1, 1), n_grid=64), [ParticleSet(...)])
+    for frame in sim.frames(duration=1.0, fps=60):
+        print(frame.time, frame.diagnostics["total"])
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import runtime
+from .errors import SimulationDiverged
+from .materials import Kind
+from .particles import Emitter, ParticleSet
+from .settings import Domain, Numerics, TimeStepping, Walls
+from .solver import CI, DI, Sizes, Structure, get_solver
+
+MASS_MODELS = ("consistent", "legacy")
+GRADV_LIMIT = 0.2  # dt <= 0.2 / |grad v| (Sun, Shinar, Schroeder 2020)
+ADVECTIVE_LIMIT = 0.5  # dt <= 0.5 dx / |v|
+
+
+@dataclass
+class StepStats:
+    """What the time stepper did over one advance: counts, dt range (s), CFL numbers."""
+
+    substeps: int = 0
+    dt_min: float = math.inf
+    dt_max: float = 0.0
+    cfl_wave: float = 0.0  # max (c dt / dx)
+    cfl_advective: float = 0.0  # max (|v| dt / dx)
+
+    def add(self, dt: float, c: float, v: float, dx: float) -> None:
+        self.substeps += 1
+        self.dt_min = min(self.dt_min, dt)
+        self.dt_max = max(self.dt_max, dt)
+        self.cfl_wave = max(self.cfl_wave, c * dt / dx)
+        self.cfl_advective = max(self.cfl_advective, v * dt / dx)
+
+
+@dataclass
+class Frame:
+    index: int
+    time: float
+    stats: StepStats
+    diagnostics: dict = field(default_factory=dict)
+
+
+class Simulation:
+    """An MLS-MPM simulation of particle sets and emitters in a box with walls."""
+
+    def __init__(self, domain: Domain, objects: Sequence[ParticleSet], *, emitters: Sequence[Emitter] = (),
+                 walls: Walls | None = None, numerics: Numerics | None = None,
+                 time: TimeStepping | None = None, gravity: Sequence[float] | None = None,
+                 mass_model: str = "consistent", arch: str = "cpu", threads: int | None = None,
+                 emitter_duration: float | None = None):
+        self.domain, self.objects, self.emitters = domain, list(objects), list(emitters)
+        self.walls = walls or Walls()
+        self.numerics = numerics or Numerics()
+        self.time_cfg = time or TimeStepping()
+        dim = domain.dim
+        self.gravity = np.asarray(gravity if gravity is not None else [0.0, -9.81, 0.0][:dim], dtype=float)
+        if self.gravity.shape != (dim,):
+            raise ValueError(f"gravity: needs {dim} components, got {self.gravity.tolist()}")
+        if mass_model not in MASS_MODELS:
+            raise ValueError(f"mass_model: must be one of {MASS_MODELS}, got {mass_model!r}")
+        if not self.objects and not self.emitters:
+            raise ValueError("objects: a simulation needs at least one object or emitter")
+        for o in self.objects:
+            if o.dim != dim:
+                raise ValueError(f"{o.name}: positions are {o.dim}D in a {dim}D domain")
+        self.mass_model = mass_model
+        runtime.init(arch=arch, threads=threads, precision=self.numerics.precision)
+
+        kinds = sorted({int(o.material.kind) for o in self.objects} | {int(e.material.kind) for e in self.emitters})
+        self.structure = Structure(
+            dim=dim, kernel=self.numerics.kernel, transfer=self.numerics.transfer, kinds=tuple(kinds),
+            viscous=any(getattr(m.material, "viscosity", 0) > 0 for m in [*self.objects, *self.emitters]),
+            emitters=bool(self.emitters))
+        n0 = sum(o.n for o in self.objects)
+        self._emit_caps = [e.capacity or self._default_capacity(e, emitter_duration) for e in self.emitters]
+        capacity = n0 + sum(self._emit_caps)
+        grid = tuple(c + 2 * domain.padding + 2 for c in domain.cells)
+        n_obj = len(self.objects) + len(self.emitters)
+        self.solver = get_solver(self.structure, Sizes(capacity=capacity, grid=grid, n_objects=n_obj))
+        self.capacity, self.n_initial = capacity, n0
+        self._upload()
+        self.t, self.step_count = 0.0, 0
+        self._emitted = [0] * len(self.emitters)
+        self._stats = StepStats()
+        self._injected = 0.0  # kinetic + potential energy brought in by emitters (J)
+        first = self.diagnostics()
+        self.initial_diagnostics = first
+        self._energy_scale = (abs(first["kinetic"]) + abs(first["elastic"])
+                              + first["mass"] * float(np.linalg.norm(self.gravity)) * max(domain.size))
+
+    # ------------------------------------------------------------------ set-up
+    def _default_capacity(self, e: Emitter, duration: float | None) -> int:
+        stop = e.stop if math.isfinite(e.stop) else duration
+        if stop is None:
+            raise ValueError(f"{e.name}: an emitter without stop time needs emitter_duration or capacity")
+        return int(math.ceil(e.rate * max(stop - e.start, 0.0))) + 16
+
+    def particle_volume(self, obj: ParticleSet) -> float:
+        if self.mass_model == "legacy":
+            return (0.5 * self.domain.dx) ** self.domain.dim
+        return obj.volume / obj.n
+
+    def _upload(self) -> None:
+        s, dim, dom = self.solver, self.domain.dim, self.domain
+        fdt = np.float64 if self.numerics.precision == "f64" else np.float32
+        n0 = self.n_initial
+        xs = np.zeros((max(n0, 1), dim), fdt)
+        vs = np.zeros_like(xs)
+        ms = np.zeros(max(n0, 1), fdt)
+        vols = np.zeros_like(ms)
+        objs = np.zeros(max(n0, 1), np.int32)
+        kinds = np.zeros_like(objs)
+        i = 0
+        params = np.zeros((s.sz.n_objects, s.obj_param.n), dtype=np.float64)
+        for o_id, o in enumerate(self.objects):
+            sl = slice(i, i + o.n)
+            xs[sl], vs[sl] = o.positions, o.velocities
+            pv = self.particle_volume(o)
+            vols[sl], ms[sl] = pv, pv * o.material.density
+            objs[sl], kinds[sl] = o_id, int(o.material.kind)
+            params[o_id] = o.material.row()
+            i += o.n
+        for k, e in enumerate(self.emitters):
+            params[len(self.objects) + k] = e.material.row()
+        s.obj_param.from_numpy(params.astype(fdt))
+        s.load(xs, vs, ms, vols, objs, kinds, n0)
+        codes, mus = self.walls.table(dim)
+        s.wall_type.from_numpy(np.asarray(codes, np.int32))
+        s.wall_mu.from_numpy(np.asarray(mus, fdt))
+        s.gravity[None] = self.gravity.tolist()
+        s.origin[None] = [-dom.padding * dom.dx] * dim
+        s.upper[None] = list(dom.size)
+        s.dx[None] = dom.dx
+        s.pad[None] = dom.padding
+        s.flip_ratio[None] = self.numerics.flip_ratio
+        s.max_v[None] = float(max((np.max(np.sum(o.velocities**2, axis=1)) for o in self.objects), default=0.0))
+        c0 = max((m.material.p_wave_speed() for m in [*self.objects, *self.emitters]), default=0.0)
+        s.max_c[None] = c0**2
+        s.max_gradv[None] = 0.0
+        for e in self.emitters:
+            s.max_v[None] = max(s.max_v[None], e.speed**2)
+
+    # ------------------------------------------------------------------ stepping
+    @property
+    def n_active(self) -> int:
+        return int(self.solver.n_active[None])
+
+    def _next_dt(self, t_end: float) -> tuple[float, float, float]:
+        s, tc, dx = self.solver, self.time_cfg, self.domain.dx
+        c = math.sqrt(max(s.max_c[None], 0.0))
+        v = math.sqrt(max(s.max_v[None], 0.0))
+        if tc.fixed_dt is not None:
+            dt = tc.fixed_dt
+        else:
+            gradv = math.sqrt(max(s.max_gradv[None], 0.0))
+            dt = tc.max_dt
+            if c + v > 0:
+                dt = min(dt, tc.cfl * dx / (c + v))
+            if v > 0:
+                dt = min(dt, ADVECTIVE_LIMIT * dx / v)
+            if gradv > 0:
+                dt = min(dt, GRADV_LIMIT / gradv)
+        remaining = t_end - self.t
+        if dt >= remaining or remaining - dt < 1e-9 * max(dt, 1e-30):
+            dt = remaining
+        return dt, c, v
+
+    def _emit(self, dt: float) -> None:
+        s = self.solver
+        for k, e in enumerate(self.emitters):
+            t_now = min(self.t + dt, e.stop)
+            if t_now <= e.start:
+                continue
+            due = min(int(e.rate * (t_now - e.start)), self._emit_caps[k])
+            n_new = min(due - self._emitted[k], self.capacity - self.n_active)
+            if n_new <= 0:
+                continue
+            pv = e.particle_volume if self.mass_model == "consistent" else (0.5 * self.domain.dx) ** self.domain.dim
+            pm = pv * e.material.density
+            s.emit(n_new, self.t, list(e.position), list(e.direction), e.width, e.speed, e.speed * dt,
+                   len(self.objects) + k, int(e.material.kind), pv, pm)
+            self._emitted[k] += n_new
+            pos = np.asarray(e.position)
+            self._injected += n_new * pm * (0.5 * e.speed**2 - float(self.gravity @ pos))
+
+    def advance(self, t_end: float) -> StepStats:
+        """Step until time t_end (s). Raises SimulationDiverged when a check fails."""
+        s, tc, dx = self.solver, self.time_cfg, self.domain.dx
+        stats = StepStats()
+        while self.t < t_end - 1e-12 * max(1.0, t_end):
+            dt, c, v = self._next_dt(t_end)
+            if self.emitters:
+                self._emit(dt)
+            s.substep(dt)
+            stats.add(dt, c, v, dx)
+            self.t += dt
+            self.step_count += 1
+            if self.step_count % tc.check_every == 0:
+                self._check(stats)
+        self._check(stats)
+        return stats
+
+    def frames(self, duration: float, fps: float) -> Iterator[Frame]:
+        """Yield frame 0 (the initial state) and one frame every 1/fps s up to `duration`."""
+        n = int(round(duration * fps))
+        yield Frame(0, self.t, StepStats(), self.diagnostics())
+        for i in range(1, n + 1):
+            stats = self.advance(i / fps)
+            diag = self.diagnostics()
+            self._check_energy(diag, stats)
+            yield Frame(i, self.t, stats, diag)
+
+    # ------------------------------------------------------------------ checks
+    def _cfl(self, stats: StepStats) -> dict:
+        return {"cfl_wave": stats.cfl_wave, "cfl_advective": stats.cfl_advective}
+
+    def _check(self, stats: StepStats) -> None:
+        s = self.solver
+        lo, hi = self.time_cfg.j_range
+        s.run_checks(lo, hi)
+        ck = s.check.to_numpy()
+        fail = None
+        if ck[CI["nan"]] > 0:
+            fail = ("nan", int(ck[CI["nan_particle"]]),
+                    f"{int(ck[CI['nan']])} particles with NaN/Inf in position, velocity, C or F")
+        elif ck[CI["j_particle"]] < 1e29:
+            fail = ("j_range", int(ck[CI["j_particle"]]),
+                    f"J = det F in [{ck[CI['min_J']]:.3g}, {ck[CI['max_J']]:.3g}], allowed [{lo}, {hi}]")
+        elif ck[CI["outside"]] > 0:
+            fail = ("outside_domain", int(ck[CI["outside_particle"]]),
+                    f"{int(ck[CI['outside']])} particles left the domain")
+        elif stats.cfl_advective > 1.0:
+            v2 = s.max_v[None]
+            s.worst_particle(v2 * 0.999999)
+            fail = ("cfl", int(s.check[CI["worst"]]),
+                    f"advective CFL {stats.cfl_advective:.3g} > 1: particles skip cells")
+        if fail:
+            raise SimulationDiverged(check=fail[0], time=self.t, step=self.step_count, particle=fail[1],
+                                     detail=fail[2], cfl=self._cfl(stats))
+
+    def _check_energy(self, diag: dict, stats: StepStats) -> None:
+        growth = diag["total"] - self.initial_diagnostics["total"] - self._injected
+        limit = self.time_cfg.energy_growth * (self._energy_scale + self._injected)
+        if growth > limit:
+            self.solver.worst_particle(self.solver.max_v[None] * 0.999999)
+            raise SimulationDiverged(
+                check="energy", time=self.t, step=self.step_count, particle=int(self.solver.check[CI["worst"]]),
+                detail=f"total energy rose by {growth:.4g} J over start plus inflow (limit {limit:.4g} J)",
+                cfl=self._cfl(stats))
+
+    # ------------------------------------------------------------------ output
+    def diagnostics(self) -> dict:
+        """Energies (J), mass (kg), momenta, max speed, and per-object centre of mass, velocity, bbox."""
+        s, dim = self.solver, self.domain.dim
+        s.diagnostics()
+        d = s.diag.to_numpy().astype(np.float64)
+        out = {k: float(d[DI[k]]) for k in ("kinetic", "gravitational", "elastic", "plastic", "mass", "max_speed")}
+        out["total"] = out["kinetic"] + out["gravitational"] + out["elastic"]
+        out["momentum"] = d[DI["px"]:DI["px"] + dim].copy()
+        out["angular_momentum"] = d[DI["lz"]] if dim == 2 else d[DI["lx"]:DI["lz"] + 1].copy()
+        out["min_J"], out["max_J"] = float(d[DI["min_J"]]), float(d[DI["max_J"]])
+        om = s.obj_mass.to_numpy().astype(np.float64)
+        safe = np.where(om > 0, om, np.nan)[:, None]
+        out["object_mass"] = om
+        out["object_com"] = s.obj_mx.to_numpy().astype(np.float64) / safe
+        out["object_velocity"] = s.obj_mv.to_numpy().astype(np.float64) / safe
+        lo, hi = s.obj_lo.to_numpy().astype(np.float64), s.obj_hi.to_numpy().astype(np.float64)
+        lo[om == 0] = np.nan
+        hi[om == 0] = np.nan
+        out["object_bbox_min"], out["object_bbox_max"] = lo, hi
+        return out
+
+    def particles(self, names: Sequence[str] = ("x", "v")) -> dict[str, np.ndarray]:
+        """Particle arrays over the whole pool (capacity rows); rows of unborn particles are NaN."""
+        s, n = self.solver, self.n_active
+        out = {}
+        for name in names:
+            f = getattr(s, {"x": "x", "v": "v", "F": "F", "C": "C", "J": "J", "Jp": "Jp"}[name])
+            if f is None:
+                continue
+            a = f.to_numpy().astype(np.float64)
+            a[n:] = np.nan
+            out[name] = a
+        return out
+
+    def static_particle_data(self) -> dict[str, np.ndarray]:
+        """Per-particle material kind, object id, mass (kg), volume and birth time (s; NaN if unborn)."""
+        s, n = self.solver, self.n_active
+        birth = s.birth.to_numpy().astype(np.float64)
+        birth[n:] = np.nan
+        mass = s.mass.to_numpy().astype(np.float64)
+        mass[n:] = np.nan
+        return {"kind": s.kind.to_numpy(), "object": s.obj.to_numpy(), "mass": mass,
+                "volume": s.vol.to_numpy().astype(np.float64), "birth": birth}
+
+    @property
+    def object_names(self) -> list[str]:
+        return [o.name for o in self.objects] + [e.name for e in self.emitters]
+
+    @property
+    def object_kinds(self) -> list[str]:
+        return [Kind(int(m.material.kind)).label for m in [*self.objects, *self.emitters]]

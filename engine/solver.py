@@ -1,0 +1,504 @@
+"""Fields and compiled kernels of one MLS-MPM solver structure.
+
+A `Structure` names everything that changes the compiled code (dimension, B-spline order, transfer,
+material kinds present, viscosity, emitters). `get_solver` returns a cached `Solver` for a structure and
+its sizes, so a second scene of the same structure and size (another E, another velocity) reuses the
+fields and the compiled kernels and compiles nothing new. Parameter values live in fields.
+"""
+
+
+
+from dataclasses import dataclass
+
+import taichi as ti
+
+from .constitutive import make_updates
+from .materials import COL, N_PARAMS, Kind
+
+# Layout of the scalar diagnostics vector.
+DIAG = ("kinetic", "gravitational", "elastic", "plastic", "mass", "max_speed",
+        "px", "py", "pz", "lx", "ly", "lz", "min_J", "max_J")
+DI = {k: i for i, k in enumerate(DIAG)}
+# Layout of the instability check vector.
+CHECK = ("nan", "outside", "min_J", "max_J", "nan_particle", "outside_particle", "j_particle", "worst")
+CI = {k: i for i, k in enumerate(CHECK)}
+N_DIAG, N_CHECK = len(DIAG), len(CHECK)
+
+
+@dataclass(frozen=True)
+class Structure:
+    dim: int
+    kernel: str  # quadratic | cubic
+    transfer: str  # apic | pic | flip
+    kinds: tuple[int, ...]  # sorted material kinds present
+    viscous: bool
+    emitters: bool
+
+    @property
+    def stencil(self) -> int:
+        return 3 if self.kernel == "quadratic" else 4
+
+    @property
+    def has_F(self) -> bool:
+        return any(k != Kind.WATER for k in self.kinds)
+
+    @property
+    def has_J(self) -> bool:
+        return Kind.WATER in self.kinds
+
+    @property
+    def has_Jp(self) -> bool:
+        return Kind.SNOW in self.kinds
+
+    @property
+    def plastic(self) -> bool:
+        return any(Kind(k).plastic for k in self.kinds)
+
+    @property
+    def uses_svd(self) -> bool:
+        return any(Kind(k).needs_svd for k in self.kinds)
+
+
+@dataclass(frozen=True)
+class Sizes:
+    capacity: int
+    grid: tuple[int, ...]
+    n_objects: int
+
+
+_CACHE: dict = {}
+
+
+def get_solver(structure: Structure, sizes: Sizes) -> "Solver":
+    key = (structure, sizes)
+    if key not in _CACHE:
+        _CACHE[key] = Solver(structure, sizes)
+    return _CACHE[key]
+
+
+class Solver:
+    """Taichi fields of particles and grid, and the kernels that step them."""
+
+    def __init__(self, st: Structure, sz: Sizes):
+        self.st, self.sz = st, sz
+        dim, cap = st.dim, sz.capacity
+        self.x = ti.Vector.field(dim, float, cap)
+        self.v = ti.Vector.field(dim, float, cap)
+        self.C = ti.Matrix.field(dim, dim, float, cap)
+        self.F = ti.Matrix.field(dim, dim, float, cap) if st.has_F else None
+        self.J = ti.field(float, cap) if st.has_J else None
+        self.Jp = ti.field(float, cap) if st.has_Jp else None
+        self.plastic_work = ti.field(float, cap) if st.plastic else None
+        self.mass = ti.field(float, cap)
+        self.vol = ti.field(float, cap)
+        self.obj = ti.field(ti.i32, cap)
+        self.kind = ti.field(ti.i32, cap)
+        self.birth = ti.field(float, cap)
+        self.n_active = ti.field(ti.i32, ())
+        self.obj_param = ti.Vector.field(N_PARAMS, float, sz.n_objects)
+        self.grid_v = ti.Vector.field(dim, float, sz.grid)
+        self.grid_m = ti.field(float, sz.grid)
+        self.grid_v0 = ti.Vector.field(dim, float, sz.grid) if st.transfer == "flip" else None
+        self.wall_type = ti.field(ti.i32, 2 * dim)
+        self.wall_mu = ti.field(float, 2 * dim)
+        self.gravity = ti.Vector.field(dim, float, ())
+        # geometry: grid origin (m), dx, padding cells, domain upper corner
+        self.origin = ti.Vector.field(dim, float, ())
+        self.upper = ti.Vector.field(dim, float, ())
+        self.dx = ti.field(float, ())
+        self.pad = ti.field(ti.i32, ())
+        self.flip_ratio = ti.field(float, ())
+        # per-substep maxima for the time step: wave speed, particle speed, |grad v|
+        self.max_c = ti.field(float, ())
+        self.max_v = ti.field(float, ())
+        self.max_gradv = ti.field(float, ())
+        self.diag = ti.field(float, len(DIAG))
+        self.obj_mass = ti.field(float, sz.n_objects)
+        self.obj_mx = ti.Vector.field(dim, float, sz.n_objects)
+        self.obj_mv = ti.Vector.field(dim, float, sz.n_objects)
+        self.obj_lo = ti.Vector.field(dim, float, sz.n_objects)
+        self.obj_hi = ti.Vector.field(dim, float, sz.n_objects)
+        self.check = ti.field(float, len(CHECK))
+        self._build()
+
+    # ------------------------------------------------------------------ kernels
+    def _build(self) -> None:  # noqa: C901 - one place that assembles the kernels
+        st = self.st
+        dim, S = st.dim, st.stencil
+        kinds = tuple(Kind(k) for k in st.kinds)
+        single = len(kinds) == 1
+        quadratic = st.kernel == "quadratic"
+        apic, flip = st.transfer == "apic", st.transfer == "flip"
+        D_inv_factor = 4.0 if quadratic else 3.0
+        upd = make_updates(dim)
+        x, v, C, F, J, Jp, pw = self.x, self.v, self.C, self.F, self.J, self.Jp, self.plastic_work
+        mass, vol, obj, kind, birth, n_active = self.mass, self.vol, self.obj, self.kind, self.birth, self.n_active
+        prm_f, grid_v, grid_m, grid_v0 = self.obj_param, self.grid_v, self.grid_m, self.grid_v0
+        wall_type, wall_mu, gravity = self.wall_type, self.wall_mu, self.gravity
+        origin, upper, dxf, pad, flip_ratio = self.origin, self.upper, self.dx, self.pad, self.flip_ratio
+        max_c, max_v, max_gradv = self.max_c, self.max_v, self.max_gradv
+        grid_hi = ti.Vector([n - S for n in self.sz.grid])
+
+        shift = 0.5 if quadratic else 1.0
+
+        @ti.func
+        def quadratic_weights(fx):
+            return [0.5 * (1.5 - fx) ** 2, 0.75 - (fx - 1.0) ** 2, 0.5 * (fx - 0.5) ** 2]
+
+        @ti.func
+        def cubic_weights(fx):
+            r1 = fx - 1.0
+            r2 = 2.0 - fx
+            return [(2.0 - fx) ** 3 / 6.0, 0.5 * r1**3 - r1**2 + 2.0 / 3.0,
+                    0.5 * r2**3 - r2**2 + 2.0 / 3.0, (fx - 1.0) ** 3 / 6.0]
+
+        weights = quadratic_weights if quadratic else cubic_weights
+
+        @ti.func
+        def stencil_of(p):
+            Xp = (x[p] - origin[None]) / dxf[None]
+            base = ti.cast(ti.floor(Xp - shift), ti.i32)
+            base = ti.max(ti.min(base, grid_hi), 0)  # never index outside the grid
+            fx = Xp - ti.cast(base, float)
+            return base, fx, weights(fx)
+
+        @ti.func
+        def wave_speed2(prm, Jnow, h):
+            return (prm[COL["lam"]] + 2.0 * prm[COL["mu"]]) * h * Jnow / prm[COL["rho"]]
+
+        @ti.func
+        def constitutive(p, dt):
+            """Update the particle's deformation; return its Kirchhoff stress and squared wave speed."""
+            tau = ti.Matrix.zero(float, dim, dim)
+            c2 = 0.0
+            prm = prm_f[obj[p]]
+            k = 0
+            if ti.static(not single):
+                k = kind[p]
+            for kk in ti.static(kinds):
+                if ti.static(single) or k == int(kk):
+                    if ti.static(kk == Kind.WATER):
+                        J[p] *= 1.0 + dt * C[p].trace()
+                        tau = upd["water"](J[p], prm, C[p])
+                        c2 = wave_speed2(prm, J[p], 1.0)
+                    else:
+                        Fn = (ti.Matrix.identity(float, dim) + dt * C[p]) @ F[p]
+                        if ti.static(kk == Kind.COROTATED):
+                            tau = upd["corotated"](Fn, prm)
+                            F[p] = Fn
+                            c2 = wave_speed2(prm, Fn.determinant(), 1.0)
+                        elif ti.static(kk == Kind.NEO_HOOKEAN):
+                            tau = upd["neo_hookean"](Fn, prm)
+                            F[p] = Fn
+                            c2 = wave_speed2(prm, Fn.determinant(), 1.0)
+                        elif ti.static(kk == Kind.SNOW):
+                            t_, Fe, Jp_new, dW = upd["snow"](Fn, Jp[p], prm)
+                            tau = t_
+                            F[p] = Fe
+                            Jp[p] = Jp_new
+                            pw[p] += vol[p] * dW
+                            c2 = wave_speed2(prm, Fe.determinant(), upd["hardening"](prm, Jp_new))
+                        elif ti.static(kk == Kind.SAND):
+                            t_, Fe, dW = upd["sand"](Fn, prm)
+                            tau = t_
+                            F[p] = Fe
+                            pw[p] += vol[p] * dW
+                            c2 = wave_speed2(prm, Fe.determinant(), 1.0)
+            return tau, c2
+
+        @ti.kernel
+        def substep(dt: float):
+            for I_ in ti.grouped(grid_m):
+                grid_v[I_] = ti.zero(grid_v[I_])
+                grid_m[I_] = 0.0
+            dx = dxf[None]
+            D_inv = D_inv_factor / (dx * dx)
+            max_c[None] = 0.0
+            for p in range(n_active[None]):  # P2G with the MLS stress term
+                base, fx, w = stencil_of(p)
+                tau, c2 = constitutive(p, dt)
+                ti.atomic_max(max_c[None], c2)
+                affine = (-dt * vol[p] * D_inv) * tau
+                if ti.static(apic):
+                    affine += mass[p] * C[p]
+                mv = mass[p] * v[p]
+                for offset in ti.static(ti.grouped(ti.ndrange(*((S,) * dim)))):
+                    dpos = (offset - fx) * dx
+                    wt = 1.0
+                    for d in ti.static(range(dim)):
+                        wt *= w[offset[d]][d]
+                    grid_v[base + offset] += wt * (mv + affine @ dpos)
+                    grid_m[base + offset] += wt * mass[p]
+            for I_ in ti.grouped(grid_m):  # grid update and walls
+                if grid_m[I_] > 0:
+                    gv = grid_v[I_] / grid_m[I_]
+                    if ti.static(flip):
+                        grid_v0[I_] = gv
+                    gv += dt * gravity[None]
+                    for d in ti.static(range(dim)):
+                        side = -1
+                        if I_[d] <= pad[None]:
+                            side = 2 * d
+                        elif I_[d] >= grid_hi[d] + S - 1 - pad[None] - 1:
+                            side = 2 * d + 1
+                        if side >= 0:
+                            sign = ti.select(side % 2 == 0, 1.0, -1.0)  # inward normal along axis d
+                            vn = gv[d] * sign
+                            t = wall_type[side]
+                            if t == 0:
+                                gv = ti.zero(gv)
+                            elif t == 1 or vn < 0:
+                                gvt = gv
+                                gvt[d] = 0.0
+                                mu = wall_mu[side]
+                                if mu > 0 and vn < 0:
+                                    vt = gvt.norm()
+                                    gvt *= ti.max(0.0, 1.0 - mu * (-vn) / (vt + 1e-30))
+                                gv = gvt
+                    grid_v[I_] = gv
+            max_v[None] = 0.0
+            max_gradv[None] = 0.0
+            for p in range(n_active[None]):  # G2P and advection
+                base, fx, w = stencil_of(p)
+                new_v = ti.zero(v[p])
+                dv = ti.zero(v[p])
+                new_C = ti.zero(C[p])
+                for offset in ti.static(ti.grouped(ti.ndrange(*((S,) * dim)))):
+                    dpos = (offset - fx) * dx
+                    wt = 1.0
+                    for d in ti.static(range(dim)):
+                        wt *= w[offset[d]][d]
+                    g = grid_v[base + offset]
+                    new_v += wt * g
+                    new_C += (D_inv * wt) * g.outer_product(dpos)
+                    if ti.static(flip):
+                        dv += wt * (g - grid_v0[base + offset])
+                x[p] += dt * new_v
+                if ti.static(flip):
+                    r = flip_ratio[None]
+                    new_v = r * (v[p] + dv) + (1.0 - r) * new_v
+                v[p] = new_v
+                C[p] = new_C
+                ti.atomic_max(max_v[None], new_v.norm_sqr())
+                ti.atomic_max(max_gradv[None], new_C.norm_sqr())
+
+        @ti.func
+        def energy_density(p):
+            e = 0.0
+            prm = prm_f[obj[p]]
+            k = 0
+            if ti.static(not single):
+                k = kind[p]
+            for kk in ti.static(kinds):
+                if ti.static(single) or k == int(kk):
+                    if ti.static(kk == Kind.WATER):
+                        e = upd["water_psi"](J[p], prm)
+                    elif ti.static(kk == Kind.COROTATED):
+                        e = upd["corotated_energy"](F[p], prm)
+                    elif ti.static(kk == Kind.NEO_HOOKEAN):
+                        e = upd["neo_hookean_energy"](F[p], prm)
+                    elif ti.static(kk == Kind.SNOW):
+                        e = upd["snow_energy"](F[p], Jp[p], prm)
+                    elif ti.static(kk == Kind.SAND):
+                        e = upd["sand_energy"](F[p], prm)
+            return e
+
+        @ti.func
+        def det_of(p):
+            j = 1.0
+            if ti.static(not st.has_F):
+                j = J[p]
+            elif ti.static(not st.has_J):
+                j = F[p].determinant()
+            else:
+                j = F[p].determinant()
+                if kind[p] == int(Kind.WATER):
+                    j = J[p]
+            return j
+
+        diag, n_obj = self.diag, self.sz.n_objects
+        obj_mass, obj_mx, obj_mv, obj_lo, obj_hi = self.obj_mass, self.obj_mx, self.obj_mv, self.obj_lo, self.obj_hi
+        affine_D = 0.25 if quadratic else 1.0 / 3.0
+
+        @ti.kernel
+        def diagnostics():
+            for i in range(N_DIAG):
+                diag[i] = 0.0
+            diag[DI["min_J"]] = 1e30
+            diag[DI["max_J"]] = -1e30
+            for o in range(n_obj):
+                obj_mass[o] = 0.0
+                obj_mx[o] = ti.zero(obj_mx[o])
+                obj_mv[o] = ti.zero(obj_mv[o])
+                obj_lo[o] = ti.Vector([1e30] * dim)
+                obj_hi[o] = ti.Vector([-1e30] * dim)
+            dx = dxf[None]
+            for p in range(n_active[None]):
+                m = mass[p]
+                ke = 0.5 * m * v[p].norm_sqr()
+                if ti.static(apic):
+                    ke += 0.5 * m * affine_D * dx * dx * C[p].norm_sqr()
+                diag[DI["kinetic"]] += ke
+                diag[DI["gravitational"]] += -m * gravity[None].dot(x[p])
+                diag[DI["elastic"]] += vol[p] * energy_density(p)
+                if ti.static(st.plastic):
+                    diag[DI["plastic"]] += pw[p]
+                diag[DI["mass"]] += m
+                ti.atomic_max(diag[DI["max_speed"]], v[p].norm())
+                for d in ti.static(range(dim)):
+                    diag[DI["px"] + d] += m * v[p][d]
+                # angular momentum about the origin, with the APIC affine spin term
+                Bs = affine_D * dx * dx * m * C[p]
+                if ti.static(dim == 2):
+                    diag[DI["lz"]] += m * (x[p][0] * v[p][1] - x[p][1] * v[p][0]) + Bs[1, 0] - Bs[0, 1]
+                else:
+                    Lp = m * x[p].cross(v[p])
+                    diag[DI["lx"]] += Lp[0] + Bs[2, 1] - Bs[1, 2]
+                    diag[DI["ly"]] += Lp[1] + Bs[0, 2] - Bs[2, 0]
+                    diag[DI["lz"]] += Lp[2] + Bs[1, 0] - Bs[0, 1]
+                j = det_of(p)
+                ti.atomic_min(diag[DI["min_J"]], j)
+                ti.atomic_max(diag[DI["max_J"]], j)
+                o = obj[p]
+                obj_mass[o] += m
+                obj_mx[o] += m * x[p]
+                obj_mv[o] += m * v[p]
+                ti.atomic_min(obj_lo[o], x[p])
+                ti.atomic_max(obj_hi[o], x[p])
+
+        check = self.check
+        outside_margin = 2.0
+
+        f64 = ti.lang.impl.get_runtime().default_fp == ti.f64
+        int_t = ti.i64 if f64 else ti.i32
+        exp_mask = 0x7FF0000000000000 if f64 else 0x7F800000
+
+        @ti.func
+        def finite(a) -> ti.i32:
+            """Exponent bits not all ones: robust to fast-math, which may fold NaN comparisons."""
+            bits = ti.bit_cast(a, int_t)
+            return ti.cast((bits & int_t(exp_mask)) != int_t(exp_mask), ti.i32)
+
+        @ti.kernel
+        def run_checks(j_lo: float, j_hi: float):
+            for i in range(N_CHECK - 1):
+                check[i] = 0.0
+            check[CI["min_J"]] = 1e30
+            check[CI["max_J"]] = -1e30
+            check[CI["nan_particle"]] = 1e30
+            check[CI["outside_particle"]] = 1e30
+            check[CI["j_particle"]] = 1e30
+            lo = origin[None] + (pad[None] - outside_margin) * dxf[None]
+            hi = upper[None] + outside_margin * dxf[None]
+            for p in range(n_active[None]):
+                ok = 1
+                for d in ti.static(range(dim)):
+                    ok &= finite(x[p][d]) & finite(v[p][d])
+                    for e in ti.static(range(dim)):
+                        ok &= finite(C[p][d, e])
+                        if ti.static(st.has_F):
+                            ok &= finite(F[p][d, e])
+                j = det_of(p)
+                ok &= finite(j)
+                if ok == 0:
+                    check[CI["nan"]] += 1.0
+                    ti.atomic_min(check[CI["nan_particle"]], ti.cast(p, float))
+                else:
+                    ti.atomic_min(check[CI["min_J"]], j)
+                    ti.atomic_max(check[CI["max_J"]], j)
+                    if j < j_lo or j > j_hi:
+                        ti.atomic_min(check[CI["j_particle"]], ti.cast(p, float))
+                    out = 0
+                    for d in ti.static(range(dim)):
+                        if x[p][d] < lo[d] or x[p][d] > hi[d]:
+                            out = 1
+                    if out:
+                        check[CI["outside"]] += 1.0
+                        ti.atomic_min(check[CI["outside_particle"]], ti.cast(p, float))
+
+        @ti.kernel
+        def worst_particle(speed2: float):
+            """Lowest index of a particle at least this fast, into check[worst]."""
+            check[CI["worst"]] = 1e30
+            for p in range(n_active[None]):
+                if v[p].norm_sqr() >= speed2:
+                    ti.atomic_min(check[CI["worst"]], ti.cast(p, float))
+
+        @ti.kernel
+        def load(xs: ti.types.ndarray(), vs: ti.types.ndarray(), ms: ti.types.ndarray(),
+                 vols: ti.types.ndarray(), objs: ti.types.ndarray(), kinds_: ti.types.ndarray(), n: ti.i32):
+            for p in range(n):
+                for d in ti.static(range(dim)):
+                    x[p][d] = xs[p, d]
+                    v[p][d] = vs[p, d]
+                mass[p] = ms[p]
+                vol[p] = vols[p]
+                obj[p] = objs[p]
+                kind[p] = kinds_[p]
+                birth[p] = 0.0
+                C[p] = ti.zero(C[p])
+                if ti.static(st.has_F):
+                    F[p] = ti.Matrix.identity(float, dim)
+                if ti.static(st.has_J):
+                    J[p] = 1.0
+                if ti.static(st.has_Jp):
+                    Jp[p] = 1.0
+                if ti.static(st.plastic):
+                    pw[p] = 0.0
+            n_active[None] = n
+
+        self.substep, self.diagnostics, self.run_checks = substep, diagnostics, run_checks
+        self.worst_particle, self.load = worst_particle, load
+
+        if st.emitters:
+            vec = ti.types.vector(dim, float)
+
+            @ti.func
+            def hash01(i, salt):
+                h = ti.cast(i, ti.u32) * ti.u32(747796405) + ti.u32(salt) * ti.u32(2891336453) + ti.u32(12345)
+                h = (h ^ (h >> 16)) * ti.u32(0x45D9F3B)
+                h = (h ^ (h >> 16)) * ti.u32(0x45D9F3B)
+                h = h ^ (h >> 16)
+                return ti.cast(h & ti.u32(0xFFFFFF), float) / 16777216.0
+
+            @ti.kernel
+            def emit(k: ti.i32, t: float, pos: vec, direc: vec, width: float, speed: float, travel: float,
+                     o: ti.i32, kind_: ti.i32, p_vol: float, p_mass: float):
+                n0 = n_active[None]
+                # two directions across the nozzle (the second only in 3D)
+                a = ti.Vector.zero(float, dim)
+                b = ti.Vector.zero(float, dim)
+                if ti.static(dim == 2):
+                    a = ti.Vector([-direc[1], direc[0]])
+                else:
+                    helper = ti.select(ti.abs(direc[0]) < 0.9, ti.Vector([1.0, 0.0, 0.0]), ti.Vector([0.0, 1.0, 0.0]))
+                    a = direc.cross(helper).normalized()
+                    b = direc.cross(a)
+                for i in range(k):
+                    p = n0 + i
+                    off = ti.Vector.zero(float, dim)
+                    if ti.static(dim == 2):
+                        off = a * (hash01(p, 1) - 0.5) * width
+                    else:
+                        r = 0.5 * width * ti.sqrt(hash01(p, 1))
+                        phi = 6.283185307179586 * hash01(p, 2)
+                        off = r * (ti.cos(phi) * a + ti.sin(phi) * b)
+                    x[p] = pos + off + direc * (hash01(p, 3) * travel)
+                    v[p] = direc * speed
+                    C[p] = ti.zero(C[p])
+                    mass[p] = p_mass
+                    vol[p] = p_vol
+                    obj[p] = o
+                    kind[p] = kind_
+                    birth[p] = t
+                    if ti.static(st.has_F):
+                        F[p] = ti.Matrix.identity(float, dim)
+                    if ti.static(st.has_J):
+                        J[p] = 1.0
+                    if ti.static(st.has_Jp):
+                        Jp[p] = 1.0
+                    if ti.static(st.plastic):
+                        pw[p] = 0.0
+                n_active[None] = n0 + k
+
+            self.emit = emit

@@ -1,0 +1,1 @@
+"""Experiment layer: scene configs, sweeps, runner, executors, storage and the `sweep` CLI."""

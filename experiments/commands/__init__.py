@@ -1,0 +1,1 @@
+"""Subcommands of the `sweep` CLI, one module each, each exposing `register(subparsers)`."""
