@@ -65,7 +65,8 @@ def make_updates(dim: int):
     def neo_hookean(F, prm):
         J = F.determinant()
         mu, lam = prm[COL["mu"]], prm[COL["lam"]]
-        return mu * (F @ F.transpose() - ti.Matrix.identity(float, dim)) + lam * ti.log(ti.max(J, 1e-8)) * ti.Matrix.identity(float, dim)
+        eye = ti.Matrix.identity(float, dim)
+        return mu * (F @ F.transpose() - eye) + lam * ti.log(ti.max(J, 1e-8)) * eye
 
     @ti.func
     def neo_hookean_energy(F, prm):
