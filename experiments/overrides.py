@@ -103,9 +103,20 @@ def set_path(tree: dict, path: str, value: Any, *, create: bool = True) -> dict:
 def parse_value(text: str) -> Any:
     """Parse a command-line value as YAML (numbers, booleans, lists, strings)."""
     try:
-        return yaml.safe_load(text)
+        value = yaml.safe_load(text)
     except yaml.YAMLError:
         return text
+    return as_number(value)
+
+
+def as_number(value: Any) -> Any:
+    """PyYAML reads ``1e-4`` (no dot) as a string; turn such strings into floats."""
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            return value
+    return value
 
 
 def parse_sets(items: Iterable[str] | None) -> dict[str, Any]:
