@@ -138,6 +138,7 @@ class Solver:
         origin, upper, dxf, pad, flip_ratio = self.origin, self.upper, self.dx, self.pad, self.flip_ratio
         max_c, max_v, max_gradv = self.max_c, self.max_v, self.max_gradv
         grid_hi = ti.Vector([n - S for n in self.sz.grid])
+        n_nodes = ti.Vector(list(self.sz.grid))
 
         shift = 0.5 if quadratic else 1.0
 
@@ -237,9 +238,10 @@ class Solver:
                     gv += dt * gravity[None]
                     for d in ti.static(range(dim)):
                         side = -1
-                        if I_[d] <= pad[None]:
+                        # wall nodes lie outside [0, size]: node pad is x = 0, node pad + cells is x = size
+                        if I_[d] < pad[None]:
                             side = 2 * d
-                        elif I_[d] >= grid_hi[d] + S - 1 - pad[None] - 1:
+                        elif I_[d] > n_nodes[d] - 2 - pad[None]:
                             side = 2 * d + 1
                         if side >= 0:
                             sign = ti.select(side % 2 == 0, 1.0, -1.0)  # inward normal along axis d

@@ -1,0 +1,50 @@
+"""Kernels are specialised to what a scene uses, and reused across parameter values.
+
+Both facts are read from Taichi itself (its table of compiled kernel instances) and from a counter
+bumped each time an SVD is traced into a kernel being compiled.
+"""
+
+import numpy as np
+
+from engine import Domain, Elastic, ParticleSet, Simulation, Water, compiled_kernel_count
+from engine.constitutive import SVD_TRACE_COUNT
+
+
+def lattice(n, lo=0.3, size=0.2):
+    g = lo + (np.arange(n) + 0.5) / n * size
+    X, Y = np.meshgrid(g, g, indexing="ij")
+    return np.stack([X.ravel(), Y.ravel()], axis=1)
+
+
+def run(material, n, n_grid):
+    sim = Simulation(Domain(dim=2, size=(1.0, 1.0), n_grid=n_grid),
+                     [ParticleSet("body", lattice(n), material, volume=0.04)])
+    for _ in sim.frames(duration=0.02, fps=100):
+        pass
+    return sim
+
+
+def test_water_only_scene_compiles_no_svd():
+    before_kernels, before_svd = compiled_kernel_count(), SVD_TRACE_COUNT["n"]
+    run(Water(), n=13, n_grid=24)  # sizes unused elsewhere: a fresh solver is compiled
+    assert compiled_kernel_count() > before_kernels  # kernels really were compiled ...
+    assert SVD_TRACE_COUNT["n"] == before_svd  # ... and none of them contains an SVD
+    run(Elastic(E=1e4), n=13, n_grid=24)  # control: the corotated solid needs one
+    assert SVD_TRACE_COUNT["n"] > before_svd
+
+
+def test_second_scene_with_another_E_compiles_nothing_new():
+    first = run(Elastic(E=1e4), n=11, n_grid=20)
+    after_first = compiled_kernel_count()
+    second = run(Elastic(E=1e6), n=11, n_grid=20)
+    assert compiled_kernel_count() == after_first
+    assert second.solver is first.solver  # the same fields and kernels, new values in the parameter field
+    # and the new value really is in use: the stiffer body took more substeps
+    assert second.step_count > 3 * first.step_count
+
+
+def test_scene_without_plasticity_keeps_no_plastic_state():
+    sim = run(Elastic(E=1e4), n=11, n_grid=20)
+    assert sim.solver.Jp is None and sim.solver.plastic_work is None
+    water = run(Water(), n=11, n_grid=20)
+    assert water.solver.F is None  # water tracks J only
