@@ -1,0 +1,204 @@
+"""Run one scene into `run.nc`, and the sweep point worker (`python -m experiments.runner POINT_DIR`).
+
+`run_scene(spec, out_dir)` is shared by `sweep scene` and the sweep workers:
+
+    outcome = run_scene(spec, "out/", record={"fields": ["position"], "every": 2}, threads=2)
+    outcome.status      # "ok" | "diverged" | "failed" | "interrupted"
+    outcome.run_path    # out/run.nc
+
+A point worker reads `POINT_DIR/config.json`, runs it with `run_scene`, computes its metrics and writes
+`metrics.json`, `provenance.json`, `error.txt` (failures) and, last, the `DONE` marker. It runs in its own
+process because Taichi has one runtime per process.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import json
+import os
+import sys
+import time
+import traceback
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from . import points
+from .errors import ConfigError
+from .provenance import collect as collect_provenance
+from .provenance import now
+from .storage import RUN_FILE, Record, RunWriter, open_run_file, write_json_atomic, write_text_atomic
+
+OK, DIVERGED, FAILED, INTERRUPTED = "ok", "diverged", "failed", "interrupted"
+
+
+@dataclass
+class RunOutcome:
+    """How a run ended. `wall_time` (s) covers building the simulation and stepping it."""
+
+    status: str
+    run_path: Path | None
+    wall_time: float
+    substeps: int
+    message: str = ""
+    metrics: dict[str, float] = field(default_factory=dict)
+    divergence: dict | None = None  # check, time, step, particle, detail, cfl (diverged runs)
+    frames: int = 0
+    traceback: str = ""
+    start_time: str = ""
+    end_time: str = ""
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["run_path"] = str(self.run_path) if self.run_path else None
+        return d
+
+
+def divergence_info(err: Any) -> dict:
+    return {"check": err.check, "time": float(err.time), "step": int(err.step), "particle": int(err.particle),
+            "detail": err.detail, "cfl": {k: float(v) for k, v in (err.cfl or {}).items()}}
+
+
+def run_scene(spec: Any, out_dir: str | os.PathLike, *, record: Record | Mapping | None = None,
+              threads: int | None = None, arch: str = "cpu", metrics: Iterable[Any] | None = None,
+              progress: Callable[[Any], None] | None = None) -> RunOutcome:
+    """Build `spec` (a scene spec with build/to_dict/duration/fps/object_colors), run it frame by frame into
+    `out_dir/run.nc`, and return how it ended. Never raises for simulation trouble: a SimulationDiverged
+    gives status "diverged", any other exception "failed" (with the traceback); a ConfigError raised while
+    building is re-raised (bad input). `metrics` (specs for experiments.metrics.compute) are evaluated on
+    the finished file of an "ok" run. `progress(frame)` is called after each stored frame."""
+    from engine import SimulationDiverged
+
+    rec = Record.coerce(record)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    run_path = out_dir / RUN_FILE
+    start, t0 = now(), time.perf_counter()
+    substeps = frames = 0
+    writer: RunWriter | None = None
+    try:
+        sim = spec.build(arch=arch, threads=threads)
+        n_frames = int(round(float(spec.duration) * float(spec.fps)))
+        writer = RunWriter(run_path, sim, scene=spec.to_dict(), record=rec,
+                           colors=getattr(spec, "object_colors", None))
+        for frame in sim.frames(duration=float(spec.duration), fps=float(spec.fps)):
+            substeps += int(frame.stats.substeps)
+            writer.append(frame, sim, snapshot=frame.index % rec.every == 0 or frame.index == n_frames)
+            frames += 1
+            if progress is not None:
+                progress(frame)
+        status, message, div, tb = OK, "", None, ""
+        writer.finish(OK, attrs={"substeps_total": substeps})
+    except SimulationDiverged as err:
+        status, message, div, tb = DIVERGED, str(err), divergence_info(err), ""
+        substeps = int(err.step)
+        if writer is not None:
+            writer.finish(DIVERGED, attrs={"divergence": json.dumps(div), "substeps_total": substeps})
+    except ConfigError:
+        if writer is not None:
+            writer.finish(FAILED, complete=False)
+        raise
+    except KeyboardInterrupt:
+        if writer is not None:
+            writer.finish(INTERRUPTED, complete=False)
+        raise
+    except Exception as err:
+        status, message, div, tb = FAILED, f"{type(err).__name__}: {err}", None, traceback.format_exc()
+        if writer is not None:
+            writer.finish(FAILED, complete=False, attrs={"error": message})
+    wall = time.perf_counter() - t0
+    outcome = RunOutcome(status=status, run_path=run_path if writer is not None else None, wall_time=wall,
+                         substeps=substeps, message=message, divergence=div, frames=frames, traceback=tb,
+                         start_time=start, end_time=now())
+    specs = list(metrics or ())
+    if status == OK and specs:
+        try:
+            from .metrics import compute
+
+            with open_run_file(run_path) as ds:
+                outcome.metrics = compute(ds, specs)
+        except Exception as err:
+            outcome.status = FAILED
+            outcome.message = f"metrics: {type(err).__name__}: {err}"
+            outcome.traceback = traceback.format_exc()
+    return outcome
+
+
+# ---------------------------------------------------------------------- point worker
+class PointBusy(RuntimeError):
+    """Another process holds the point's lock."""
+
+
+def _lock(pdir: Path):
+    fh = open(pdir / points.LOCK, "a+")
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        fh.close()
+        raise PointBusy(f"{pdir} is being run by another process") from None
+    return fh
+
+
+def run_point(point_dir: str | os.PathLike) -> dict:
+    """Run the point in `point_dir` unless it is already DONE; return its DONE record."""
+    pdir = Path(point_dir)
+    done = points.read_done(pdir)
+    if done is not None:
+        return done
+    lock = _lock(pdir)
+    try:
+        done = points.read_done(pdir)  # finished while we waited for the lock
+        if done is not None:
+            return done
+        points.clean_outputs(pdir)
+        return _run_locked(pdir)
+    finally:
+        lock.close()
+
+
+def _run_locked(pdir: Path) -> dict:
+    cfg = json.loads((pdir / points.CONFIG).read_text())
+    threads = cfg.get("threads") or (int(os.environ["MPM_THREADS"]) if os.environ.get("MPM_THREADS") else None)
+    arch = cfg.get("arch", "cpu")
+    start = now()
+    try:
+        from .scene_bridge import load_scene
+
+        spec = load_scene(cfg["scene"])
+        outcome = run_scene(spec, pdir, record=cfg.get("record"), threads=threads, arch=arch,
+                            metrics=cfg.get("metrics") or ())
+    except Exception as err:  # scene did not load or build: record it as a failed point
+        outcome = RunOutcome(status=FAILED, run_path=None, wall_time=0.0, substeps=0,
+                             message=f"{type(err).__name__}: {err}", traceback=traceback.format_exc(),
+                             start_time=start, end_time=now())
+    summary = {"status": outcome.status, "wall_time": outcome.wall_time, "substeps": outcome.substeps,
+               "frames": outcome.frames, "message": outcome.message, "divergence": outcome.divergence}
+    write_json_atomic(pdir / points.METRICS, {**summary, "point": cfg.get("point", {}),
+                                              "metrics": outcome.metrics})
+    write_json_atomic(pdir / points.PROVENANCE, collect_provenance(
+        arch=arch, threads=threads, start=outcome.start_time or start, end=outcome.end_time or now(),
+        wall_time=outcome.wall_time, substeps=outcome.substeps, point=cfg.get("key")))
+    if outcome.status == FAILED:
+        write_text_atomic(pdir / points.ERROR, f"{outcome.message}\n\n{outcome.traceback}")
+    done = {**summary, "key": cfg.get("key"), "finished": now()}
+    points.write_done(pdir, done)
+    return done
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if len(argv) != 1:
+        print("usage: python -m experiments.runner POINT_DIR", file=sys.stderr)
+        return 2
+    try:
+        done = run_point(argv[0])
+    except PointBusy as err:
+        print(f"runner: {err}", file=sys.stderr)
+        return 3
+    print(f"runner: {argv[0]}: {done['status']} in {done['wall_time']:.2f} s", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,379 @@
+"""The run file `run.nc` (HDF5 through h5netcdf, xarray/CF conventions) and small atomic-file helpers.
+
+Layout (docs/architecture.md, "Run file"): dimensions `frame` and `snapshot` (both unlimited, appended
+as the run goes), `particle` (pool capacity), `axis` (x, y[, z]) and `object`. Every variable carries
+`units` and `long_name`. The global attribute `complete` is 0 until `RunWriter.finish` sets it to 1;
+the file is flushed after every frame, so a run killed mid-way leaves a readable file with complete=0.
+
+    with RunWriter(path, sim, scene=spec.to_dict(), record=Record(("position",), every=2)) as w:
+        for frame in sim.frames(duration, fps):
+            w.append(frame, sim)
+        w.finish("ok")
+
+Read it back with `open_run_file(path)` (lazy `xr.open_dataset(..., engine="h5netcdf")`).
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import math
+import os
+import tempfile
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+os.environ.setdefault("HDF5_USE_FILE_LOCKING", "FALSE")  # shared file systems; one writer per file anyway
+
+import h5netcdf  # noqa: E402
+import h5py  # noqa: E402
+
+RUN_FILE = "run.nc"
+MAX_PARTICLE_CHUNK = 65536
+FRAME_CHUNK = 512
+STR = h5py.string_dtype()
+COMPRESS = {"compression": "gzip", "compression_opts": 4, "shuffle": True}
+
+# record field name -> (engine particle array, units, long_name)
+PARTICLE_FIELDS: dict[str, tuple[str, str, str]] = {
+    "position": ("x", "m", "particle position"),
+    "velocity": ("v", "m/s", "particle velocity"),
+}
+MATERIAL_CODES = "0 water, 1 elastic corotated, 2 elastic neo-Hookean, 3 snow, 4 sand"
+
+
+@dataclass(frozen=True)
+class Record:
+    """Which particle fields go into `run.nc`, and how often: frames 0, every, 2*every, ... and the last."""
+
+    fields: tuple[str, ...] = ("position", "velocity")
+    every: int = 1
+
+    def __post_init__(self) -> None:
+        unknown = [f for f in self.fields if f not in PARTICLE_FIELDS]
+        if unknown:
+            raise ValueError(f"record.fields: unknown field(s) {unknown}; choose from {sorted(PARTICLE_FIELDS)}")
+        if int(self.every) < 1:
+            raise ValueError(f"record.every: must be >= 1, got {self.every}")
+        object.__setattr__(self, "fields", tuple(self.fields))
+        object.__setattr__(self, "every", int(self.every))
+
+    @classmethod
+    def coerce(cls, value: Record | Mapping | None) -> Record:
+        if value is None:
+            return cls()
+        if isinstance(value, Record):
+            return value
+        return cls(fields=tuple(value.get("fields", cls.fields)), every=int(value.get("every", cls.every)))
+
+    def to_dict(self) -> dict:
+        return {"fields": list(self.fields), "every": self.every}
+
+
+def _units(dim: int, three_d: str, two_d: str) -> str:
+    return two_d if dim == 2 else three_d
+
+
+def color_hex(c: Any) -> str:
+    """An object colour as '#rrggbb' (from an int 0xRRGGBB, an (r, g, b) in 0-1 or 0-255, or a string)."""
+    if isinstance(c, str):
+        return c
+    if isinstance(c, int | np.integer):
+        return f"#{int(c) & 0xFFFFFF:06x}"
+    if isinstance(c, Sequence) and len(c) >= 3:
+        rgb = [float(v) for v in c[:3]]
+        scale = 255.0 if max(rgb) <= 1.0 else 1.0
+        return "#" + "".join(f"{int(round(min(max(v * scale, 0), 255))):02x}" for v in rgb)
+    return str(c)
+
+
+class RunWriter:
+    """Writes one run: static particle data and object table up front, then one frame at a time."""
+
+    def __init__(self, path: str | os.PathLike, sim: Any, *, scene: Mapping | None = None,
+                 record: Record | Mapping | None = None, colors: Sequence | None = None,
+                 attrs: Mapping | None = None):
+        self.path = Path(path)
+        self.record = Record.coerce(record)
+        self.sim = sim
+        self.dim = int(sim.domain.dim)
+        self.n_frames = 0
+        self.n_snapshots = 0
+        self.closed = False
+        single = getattr(getattr(sim, "numerics", None), "precision", "f32") != "f64"
+        self._pdtype = np.float32 if single else np.float64
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        if self.path.exists():
+            self.path.unlink()
+        self.f = h5netcdf.File(self.path, "w")
+        try:
+            self._create(scene or {}, colors, attrs or {})
+        except BaseException:
+            self.f.close()
+            raise
+
+    # ------------------------------------------------------------------ layout
+    def _var(self, name: str, dims: tuple[str, ...], dtype: Any, units: str, long_name: str,
+             chunks: tuple[int, ...] | None = None, compress: bool = True, **attrs: Any):
+        kw: dict[str, Any] = {}
+        if chunks is not None:
+            kw["chunks"] = chunks
+        if compress and dtype is not STR:
+            kw.update(COMPRESS)
+        if dtype is not STR and np.dtype(dtype).kind == "f":
+            kw["fillvalue"] = np.nan
+        v = self.f.create_variable(name, dims, dtype, **kw)
+        v.attrs["units"] = units
+        v.attrs["long_name"] = long_name
+        for k, a in attrs.items():
+            v.attrs[k] = a
+        return v
+
+    def _create(self, scene: Mapping, colors: Sequence | None, attrs: Mapping) -> None:
+        f, sim, dim = self.f, self.sim, self.dim
+        cap = int(sim.capacity)
+        names = list(sim.object_names)
+        n_obj = len(names)
+        f.dimensions = {"particle": cap, "axis": dim, "object": n_obj, "frame": None, "snapshot": None}
+        pchunk = min(cap, MAX_PARTICLE_CHUNK)
+        per_depth = dim == 2
+
+        ax = self._var("axis", ("axis",), STR, "-", "spatial axis", compress=False)
+        ax[:] = np.array(["x", "y", "z"][:dim], dtype=object)
+        for name, vals, long_name in (("object_name", names, "object name"),
+                                      ("object_kind", list(sim.object_kinds), "object material family"),
+                                      ("object_color", [color_hex(c) for c in (colors or [])] or
+                                       [color_hex(getattr(o, "color", 0xFFFFFF))
+                                        for o in [*sim.objects, *sim.emitters]], "object display colour")):
+            v = self._var(name, ("object",), STR, "-", long_name, compress=False)
+            if n_obj:
+                v[:] = np.array([str(x) for x in vals], dtype=object)
+
+        self._var("material", ("particle",), np.int8, "1", f"material kind ({MATERIAL_CODES}; -1 never born)",
+                  chunks=(pchunk,), flag_values=np.arange(5, dtype=np.int8),
+                  flag_meanings="water elastic_corotated elastic_neo_hookean snow sand")
+        self._var("object", ("particle",), np.int32, "1", "object index along the object dimension (-1 never born)",
+                  chunks=(pchunk,))
+        self._var("mass", ("particle",), np.float64, _units(dim, "kg", "kg/m"),
+                  "particle mass" + (" per unit depth" if per_depth else ""), chunks=(pchunk,))
+        self._var("birth_time", ("particle",), np.float64, "s", "time the particle was born (NaN never born)",
+                  chunks=(pchunk,))
+        self._write_static()
+
+        fc = (FRAME_CHUNK,)
+        self._var("time", ("frame",), np.float64, "s", "simulation time of the frame", chunks=fc)
+        energy_units = _units(dim, "J", "J/m")
+        for name, long_name in (("kinetic_energy", "kinetic energy"), ("gravitational_energy", "gravitational energy"),
+                                ("elastic_energy", "elastic (strain) energy"),
+                                ("plastic_work", "work dissipated by plasticity"),
+                                ("total_energy", "kinetic + gravitational + elastic energy")):
+            self._var(name, ("frame",), np.float64, energy_units,
+                      long_name + (" per unit depth" if per_depth else ""), chunks=fc)
+        self._var("total_mass", ("frame",), np.float64, "kg", "total particle mass", chunks=fc)
+        self._var("momentum", ("frame", "axis"), np.float64, "kg m/s", "total linear momentum",
+                  chunks=(FRAME_CHUNK, dim))
+        if dim == 2:
+            self._var("angular_momentum", ("frame",), np.float64, "kg m^2/s",
+                      "total angular momentum about the origin (z component)", chunks=fc)
+        else:
+            self._var("angular_momentum", ("frame", "axis"), np.float64, "kg m^2/s",
+                      "total angular momentum about the origin", chunks=(FRAME_CHUNK, dim))
+        self._var("max_speed", ("frame",), np.float64, "m/s", "largest particle speed", chunks=fc)
+        self._var("dt_min", ("frame",), np.float64, "s", "smallest substep since the previous frame", chunks=fc)
+        self._var("dt_max", ("frame",), np.float64, "s", "largest substep since the previous frame", chunks=fc)
+        self._var("substeps", ("frame",), np.int64, "1", "substeps since the previous frame", chunks=fc)
+        self._var("cfl_wave", ("frame",), np.float64, "1", "max wave CFL number c dt / dx since the previous frame",
+                  chunks=fc)
+        self._var("cfl_advective", ("frame",), np.float64, "1",
+                  "max advective CFL number |v| dt / dx since the previous frame", chunks=fc)
+        oc = (64, max(n_obj, 1), dim)
+        for name, units, long_name in (("com", "m", "object centre of mass"),
+                                       ("com_velocity", "m/s", "object centre-of-mass velocity"),
+                                       ("bbox_min", "m", "object bounding box lower corner"),
+                                       ("bbox_max", "m", "object bounding box upper corner")):
+            self._var(name, ("frame", "object", "axis"), np.float64, units, long_name, chunks=oc)
+
+        self._var("snapshot_time", ("snapshot",), np.float64, "s", "simulation time of the particle snapshot",
+                  chunks=(FRAME_CHUNK,))
+        self._var("snapshot_frame", ("snapshot",), np.int64, "1", "frame index of the particle snapshot",
+                  chunks=(FRAME_CHUNK,))
+        for field in self.record.fields:
+            _, units, long_name = PARTICLE_FIELDS[field]
+            self._var(field, ("snapshot", "particle", "axis"), self._pdtype, units, long_name,
+                      chunks=(1, pchunk, dim))
+
+        domain = sim.domain
+        f.attrs["Conventions"] = "CF-1.8"
+        f.attrs["title"] = f"MPM run {scene.get('name', '')}".strip()
+        f.attrs["complete"] = np.int8(0)
+        f.attrs["status"] = "running"
+        f.attrs["dim"] = np.int32(dim)
+        f.attrs["dx"] = float(domain.dx)
+        f.attrs["domain_size"] = np.asarray(domain.size, dtype=np.float64)
+        f.attrs["engine_version"] = _engine_version()
+        f.attrs["scene"] = json.dumps(scene, sort_keys=True, default=_json_default)
+        f.attrs["record"] = json.dumps(self.record.to_dict())
+        f.attrs["created"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+        for k, v in attrs.items():
+            f.attrs[k] = v
+        f.flush()
+
+    def _write_static(self) -> None:
+        st = self.sim.static_particle_data()
+        born = np.isfinite(st["birth"])
+        kind = np.where(born, st["kind"], -1).astype(np.int8)
+        obj = np.where(born, st["object"], -1).astype(np.int32)
+        v = self.f.variables
+        v["material"][:] = kind
+        v["object"][:] = obj
+        v["mass"][:] = np.where(born, st["mass"], np.nan)
+        v["birth_time"][:] = st["birth"]
+
+    # ------------------------------------------------------------------ frames
+    def append(self, frame: Any, sim: Any | None = None, *, snapshot: bool | None = None) -> None:
+        """Append one frame of diagnostics; also a particle snapshot every `record.every` frames (or if
+        `snapshot` is True)."""
+        sim = sim or self.sim
+        f, i, d, s = self.f, self.n_frames, frame.diagnostics, frame.stats
+        f.resize_dimension("frame", i + 1)
+        v = f.variables
+        v["time"][i] = float(frame.time)
+        v["kinetic_energy"][i] = d["kinetic"]
+        v["gravitational_energy"][i] = d["gravitational"]
+        v["elastic_energy"][i] = d["elastic"]
+        v["plastic_work"][i] = d["plastic"]
+        v["total_energy"][i] = d["total"]
+        v["total_mass"][i] = d["mass"]
+        v["momentum"][i, :] = np.asarray(d["momentum"], dtype=np.float64)
+        if self.dim == 2:
+            v["angular_momentum"][i] = float(np.asarray(d["angular_momentum"]).reshape(-1)[-1])
+        else:
+            v["angular_momentum"][i, :] = np.asarray(d["angular_momentum"], dtype=np.float64)
+        v["max_speed"][i] = d["max_speed"]
+        v["dt_min"][i] = s.dt_min if s.substeps and math.isfinite(s.dt_min) else np.nan
+        v["dt_max"][i] = s.dt_max if s.substeps else np.nan
+        v["substeps"][i] = int(s.substeps)
+        v["cfl_wave"][i] = s.cfl_wave
+        v["cfl_advective"][i] = s.cfl_advective
+        n_obj = len(sim.object_names)
+        if n_obj:
+            v["com"][i] = np.asarray(d["object_com"], dtype=np.float64).reshape(n_obj, self.dim)
+            v["com_velocity"][i] = np.asarray(d["object_velocity"], dtype=np.float64).reshape(n_obj, self.dim)
+            v["bbox_min"][i] = np.asarray(d["object_bbox_min"], dtype=np.float64).reshape(n_obj, self.dim)
+            v["bbox_max"][i] = np.asarray(d["object_bbox_max"], dtype=np.float64).reshape(n_obj, self.dim)
+        self.n_frames += 1
+        if snapshot is None:
+            snapshot = frame.index % self.record.every == 0
+        if snapshot and self.record.fields:
+            self._snapshot(frame, sim)
+        f.flush()
+
+    def _snapshot(self, frame: Any, sim: Any) -> None:
+        f, j = self.f, self.n_snapshots
+        arrays = sim.particles(tuple(PARTICLE_FIELDS[k][0] for k in self.record.fields))
+        f.resize_dimension("snapshot", j + 1)
+        v = f.variables
+        v["snapshot_time"][j] = float(frame.time)
+        v["snapshot_frame"][j] = int(frame.index)
+        for field in self.record.fields:
+            v[field][j] = arrays[PARTICLE_FIELDS[field][0]].astype(self._pdtype)
+        if sim.emitters:
+            self._write_static()
+        self.n_snapshots += 1
+
+    # ------------------------------------------------------------------ end
+    def finish(self, status: str, *, complete: bool = True, attrs: Mapping | None = None) -> None:
+        """Set the final status and `complete` (1 when the run ended, whatever its status) and close."""
+        if self.closed:
+            return
+        try:
+            if self.sim.emitters:
+                self._write_static()
+            self.f.attrs["status"] = status
+            for k, v in (attrs or {}).items():
+                self.f.attrs[k] = v
+            self.f.attrs["complete"] = np.int8(1 if complete else 0)
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        if not self.closed:
+            self.closed = True
+            self.f.close()
+
+    def __enter__(self) -> RunWriter:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if not self.closed:  # left without finish(): keep the file readable, complete stays 0
+            try:
+                self.f.attrs["status"] = "interrupted" if exc_type is KeyboardInterrupt else "failed"
+            finally:
+                self.close()
+
+
+def open_run_file(path: str | os.PathLike, **kwargs: Any):
+    """The run file as a lazily loaded xarray Dataset."""
+    import xarray as xr
+
+    return xr.open_dataset(Path(path), engine="h5netcdf", **kwargs)
+
+
+def _engine_version() -> str:
+    try:
+        from engine import ENGINE_VERSION
+    except Exception:  # pragma: no cover - engine always importable in this project
+        return "unknown"
+    return ENGINE_VERSION
+
+
+# ---------------------------------------------------------------------- JSON helpers
+def _json_default(o: Any) -> Any:
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, Path):
+        return str(o)
+    if isinstance(o, tuple | set):
+        return list(o)
+    if hasattr(o, "model_dump"):
+        return o.model_dump()
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def to_json(obj: Any, **kw: Any) -> str:
+    """JSON with numpy scalars/arrays allowed; NaN/inf written as null-free JSON extensions (allow_nan)."""
+    return json.dumps(obj, default=_json_default, **kw)
+
+
+def write_text_atomic(path: str | os.PathLike, text: str) -> None:
+    """Write to a temporary name in the same folder, fsync, then os.replace into place."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def write_json_atomic(path: str | os.PathLike, obj: Any) -> None:
+    write_text_atomic(path, to_json(obj, indent=2, sort_keys=True) + "\n")
+
+
+def read_json(path: str | os.PathLike) -> Any:
+    with open(path) as fh:
+        return json.load(fh)
