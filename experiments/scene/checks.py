@@ -1,0 +1,172 @@
+"""Whole-scene checks: dimensions agree, bodies and nozzles lie inside the domain, every body has
+particles. Impossible scenes raise one `ConfigErrors`; doubtful ones (overlaps, under one particle per
+cell, a jet much denser or thinner than its material) only warn."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from experiments.errors import ConfigError, ConfigErrors
+
+from .schema import SceneSpec
+
+TOL = 1e-9
+MIN_PPC = 0.9  # warn below about one particle per cell
+
+
+def _box(size) -> str:
+    return " x ".join(f"[0, {s:g}]" for s in size)
+
+
+def _fmt(v) -> str:
+    return "[" + ", ".join(f"{x:.4g}" for x in np.atleast_1d(v)) + "]"
+
+
+class Problems(list):
+    """ConfigErrors collected so far; call it to add one."""
+
+    def __call__(self, where: str, message: str) -> None:
+        self.append(ConfigError(message, where=where))
+
+
+def check_scene(spec: SceneSpec) -> None:
+    err = errors = Problems()
+    dim = spec.dim
+
+    if len(spec.gravity) != dim:
+        err("gravity", f"needs {dim} components, got {len(spec.gravity)}")
+    if dim == 2:
+        for side in ("back", "front"):
+            if getattr(spec.walls, side) is not None:
+                err(f"walls.{side}", "only exists in 3D (2D sides: left right bottom top)")
+    for name in spec.objects:
+        if not _name_ok(name):
+            err(f"objects.{name}", "object names may use only letters, digits, '_' and '-'")
+        if name in spec.emitters:
+            err(f"emitters.{name}", "an object of the same name exists; names must be unique")
+    if not spec.objects and not spec.emitters:
+        err("objects", "a scene needs at least one object or emitter")
+    for name in spec.objects:
+        _check_object(spec, name, err)
+    for name in spec.emitters:
+        _check_emitter(spec, name, err)
+    if errors:
+        raise ConfigErrors(errors)
+    _warn_overlaps(spec)
+
+
+def _name_ok(name: str) -> bool:
+    from .schema import NAME
+
+    return bool(NAME.match(name))
+
+
+def _vec_ok(v, dim: int) -> bool:
+    return isinstance(v, list) and len(v) == dim
+
+
+def _check_object(spec: SceneSpec, name: str, err) -> None:
+    from .build import placed
+
+    o, dim, where = spec.objects[name], spec.dim, f"objects.{name}"
+    before = len(err)
+    if not _vec_ok(o.position, dim):
+        err(f"{where}.position", f"needs {dim} coordinates, got {o.position}")
+    if dim not in o.shape.dims:
+        err(f"{where}.shape.type", f"shape {o.shape.type!r} is not available in {dim}D")
+    elif o.shape.size_dims() not in (None, dim):
+        err(f"{where}.shape.size", f"needs {dim} entries in {dim}D, got {o.shape.size_dims()}")
+    if dim == 2 and isinstance(o.rotation, list):
+        err(f"{where}.rotation", f"is one angle (degrees) in 2D, got {o.rotation}")
+    if dim == 3 and not (_vec_ok(o.rotation, 3) or o.rotation == 0):
+        err(f"{where}.rotation", f"needs [rx, ry, rz] degrees in 3D, got {o.rotation}")
+    if o.velocity is not None and not _vec_ok(o.velocity, dim):
+        err(f"{where}.velocity", f"needs {dim} components, got {o.velocity}")
+    if dim == 2 and isinstance(o.angular_velocity, list):
+        err(f"{where}.angular_velocity", f"is one rate (rad/s) in 2D, got {o.angular_velocity}")
+    if dim == 3 and not (_vec_ok(o.angular_velocity, 3) or o.angular_velocity == 0):
+        err(f"{where}.angular_velocity", f"needs a 3-vector (rad/s) in 3D, got {o.angular_velocity}")
+    if len(err) > before:
+        return
+    if dim == 3 and not isinstance(o.rotation, list):
+        o.rotation = [0.0, 0.0, 0.0]
+    if dim == 3 and not isinstance(o.angular_velocity, list):
+        o.angular_velocity = [0.0, 0.0, 0.0]
+    try:
+        shape = placed(spec, name)
+    except ValueError as e:
+        err(f"{where}.shape", str(e))
+        return
+    lo, hi = shape.bounds()
+    size = np.asarray(spec.domain.size)
+    if np.any(lo < -TOL) or np.any(hi > size + TOL):
+        err(f"{where}.position", f"object extends outside the domain {_box(size)}: its bounding box is "
+                                 f"{_fmt(lo)} .. {_fmt(hi)} m")
+        return
+    n = len(spec.positions(name))
+    if n == 0:
+        err(f"{where}.sampling", f"object has no particles: the shape ({shape.measure:.3g} m^{dim}) is too small "
+                                 f"for the particle spacing; raise sampling.ppc or the grid resolution")
+        return
+    per_cell = n * spec.dx**dim / shape.measure
+    if per_cell < MIN_PPC:
+        warnings.warn(f"{where}: only {per_cell:.2g} particles per cell ({n} particles in "
+                      f"{shape.measure / spec.dx**dim:.3g} cells): fewer than about one particle per cell, "
+                      "the body may break apart numerically", stacklevel=4)
+
+
+def _check_emitter(spec: SceneSpec, name: str, err) -> None:
+    from .build import emitter_rates, nozzle_area
+
+    e, dim, where = spec.emitters[name], spec.dim, f"emitters.{name}"
+    bad = False
+    if not _vec_ok(e.position, dim):
+        err(f"{where}.position", f"needs {dim} coordinates, got {e.position}")
+        bad = True
+    if not _vec_ok(e.direction, dim) or not np.any(np.asarray(e.direction) != 0):
+        err(f"{where}.direction", f"needs {dim} components, not all zero, got {e.direction}")
+        bad = True
+    if bad:
+        return
+    p, d = np.asarray(e.position, float), np.asarray(e.direction, float)
+    d = d / np.linalg.norm(d)
+    size = np.asarray(spec.domain.size)
+    across = _across(d) * 0.5 * e.width
+    ends = np.vstack([p, p + across, p - across])
+    if np.any(ends < -TOL) or np.any(ends > size + TOL):
+        err(f"{where}.position", f"emitter outside the domain {_box(size)}: its nozzle spans "
+                                 f"{_fmt(ends.min(axis=0))} .. {_fmt(ends.max(axis=0))} m")
+        return
+    pv, rate = emitter_rates(e, dim, spec.dx)
+    ratio = rate * pv / (e.speed * nozzle_area(e, dim))
+    if not 0.5 <= ratio <= 2.0:
+        warnings.warn(f"{where}: the jet carries {ratio:.2g} x the volume its nozzle passes at this speed "
+                      "(rate x particle volume vs speed x width): it starts far from rest density", stacklevel=4)
+
+
+def _across(d: np.ndarray) -> np.ndarray:
+    """Unit vector(s) across the nozzle: the normal in 2D, two tangents stacked in 3D."""
+    if len(d) == 2:
+        return np.array([-d[1], d[0]])
+    helper = np.array([1.0, 0.0, 0.0]) if abs(d[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    a = np.cross(d, helper)
+    a /= np.linalg.norm(a)
+    return np.vstack([a, np.cross(d, a)])
+
+
+def _warn_overlaps(spec: SceneSpec) -> None:
+    from .build import placed
+
+    names = list(spec.objects)
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            sa, sb = placed(spec, a), placed(spec, b)
+            (la, ha), (lb, hb) = sa.bounds(), sb.bounds()
+            if np.any(ha < lb) or np.any(hb < la):
+                continue
+            inside = int(sb.contains(spec.positions(a)).sum())
+            if inside:
+                warnings.warn(f"objects {a!r} and {b!r} overlap: {inside} particles of {a!r} lie inside {b!r}",
+                              stacklevel=4)

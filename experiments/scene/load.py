@@ -1,0 +1,94 @@
+"""Read a scene (YAML file or dict), apply a profile and `--set` overrides, validate into a SceneSpec."""
+
+from __future__ import annotations
+
+import copy
+import re
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import BaseModel, ValidationError
+
+from experiments.errors import ConfigError, ConfigErrors
+from experiments.overrides import apply_sets, deep_merge
+
+from . import materials, schema, shape_specs
+from .schema import SceneSpec
+from .validation import config_errors
+
+
+class _Loader(yaml.SafeLoader):
+    """SafeLoader that also reads 1e5 and 2E-3 (no dot) as floats, as YAML 1.2 does."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+                   |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+                   |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+                   |[-+]?\.(?:inf|Inf|INF)
+                   |\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."),
+)
+
+
+def read_yaml(path: str | Path) -> Any:
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"scene file not found: {p}")
+    try:
+        return yaml.load(p.read_text(), Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
+        raise ConfigError(f"invalid YAML: {where}{getattr(e, 'problem', None) or e}", file=str(p)) from None
+
+
+def _vocabulary() -> set[str]:
+    words: set[str] = set(materials.material_fields())
+    mods = [schema.DomainSpec, schema.WallSpec, schema.WallsSpec, schema.TimeSpec, schema.NumericsSpec,
+            schema.SamplingSpec, schema.ObjectSpec, schema.EmitterSpec, schema.SceneSpec]
+    mods += [v for v in vars(shape_specs).values() if isinstance(v, type) and issubclass(v, BaseModel)]
+    for m in mods:
+        words |= set(m.model_fields)
+    return words | {"profiles"}
+
+
+def load_scene(source: str | Path | Mapping, *, profile: str | None = None, sets: Mapping[str, Any] | None = None,
+               file: str | None = None) -> SceneSpec:
+    """Validate a scene file or dict; `profile` merges ``profiles[profile]``, `sets` {dotted path: value} last.
+
+    Raises ConfigError (ConfigErrors for several problems) naming each key path and the file.
+    Relative asset paths are read from the file's folder (the current folder for a dict without `file`).
+    """
+    if isinstance(source, Mapping):
+        data = copy.deepcopy(dict(source))
+    else:
+        file = file or str(source)
+        data = read_yaml(source)
+    base_dir = Path(file).resolve().parent if file else Path.cwd()
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"a scene must be a mapping of keys, got {type(data).__name__}", file=file)
+    data = dict(data)
+    profiles = data.pop("profiles", None) or {}
+    if not isinstance(profiles, Mapping) or not all(isinstance(v, Mapping) for v in profiles.values()):
+        raise ConfigError("must map profile names to partial scenes", where="profiles", file=file)
+    if profile:
+        if profile not in profiles:
+            have = ", ".join(sorted(profiles)) or "none"
+            raise ConfigError(f"unknown profile {profile!r}; available: {have}", where="profiles", file=file)
+        data = deep_merge(data, profiles[profile])
+    if sets:
+        try:
+            data = apply_sets(data, dict(sets))
+        except ConfigError as e:
+            raise ConfigError(e.message, where=e.where, file=file) from None
+    try:
+        spec = SceneSpec.model_validate(data, context={"base_dir": str(base_dir)})
+    except ValidationError as exc:
+        errors = config_errors(exc, data, file, _vocabulary())
+        raise (errors[0] if len(errors) == 1 else ConfigErrors(errors)) from None
+    spec._file, spec._profile = file, profile
+    return spec
