@@ -1,0 +1,124 @@
+"""Writers: a video (MP4 through imageio-ffmpeg, GIF if ffmpeg fails), PNG images, binary PLY point
+clouds and a contact sheet of key frames."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from .canvas import BACKGROUND, TEXT
+
+
+class VideoWriter:
+    """Append RGB frames; writes `path` (.mp4) or, when ffmpeg is unavailable or fails, the same name .gif."""
+
+    def __init__(self, path: Path, fps: float):
+        self.path, self.fps = Path(path), float(fps)
+        self._writer = None
+        self._gif = False
+
+    def _open_mp4(self):
+        import imageio.v2 as imageio
+
+        return imageio.get_writer(self.path, format="FFMPEG", mode="I", fps=self.fps, codec="libx264",
+                                  pixelformat="yuv420p", quality=7, macro_block_size=16,
+                                  ffmpeg_log_level="error")
+
+    def _open_gif(self, reason: str):
+        import imageio.v2 as imageio
+
+        warnings.warn(f"MP4 writing failed ({reason}); writing a GIF instead", stacklevel=3)
+        self._close_quietly()
+        self.path = self.path.with_suffix(".gif")
+        self._gif = True
+        self._writer = imageio.get_writer(self.path, format="GIF", mode="I", duration=1000.0 / self.fps, loop=0)
+
+    def append(self, image: np.ndarray) -> None:
+        if self._writer is None:
+            try:
+                self._writer = self._open_mp4()
+                self._writer.append_data(image)
+                return
+            except Exception as err:  # no ffmpeg binary, codec missing, ...
+                self._open_gif(f"{type(err).__name__}: {err}")
+        try:
+            self._writer.append_data(image)
+        except Exception as err:
+            if self._gif:
+                raise
+            self._open_gif(f"{type(err).__name__}: {err}")
+            self._writer.append_data(image)
+
+    def _close_quietly(self) -> None:
+        if self._writer is not None:
+            try:
+                self._writer.close()
+            except Exception:
+                pass
+            self._writer = None
+        if self.path.exists() and not self._gif:
+            self.path.unlink()
+
+    def close(self) -> Path:
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None
+        return self.path
+
+
+def write_png(path: Path, image: np.ndarray) -> Path:
+    from PIL import Image
+
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    Image.fromarray(image).save(path)
+    return Path(path)
+
+
+def write_ply(path: Path, x: np.ndarray, v: np.ndarray | None, colors: np.ndarray) -> Path:
+    """Binary PLY: x y z (z = 0 in 2D), vx vy vz (float32), red green blue (uint8) per particle."""
+    from plyfile import PlyData, PlyElement
+
+    n, dim = x.shape
+    rec = np.zeros(n, dtype=[("x", "f4"), ("y", "f4"), ("z", "f4"), ("vx", "f4"), ("vy", "f4"), ("vz", "f4"),
+                             ("red", "u1"), ("green", "u1"), ("blue", "u1")])
+    for d, name in enumerate("xyz"[:dim]):
+        rec[name] = x[:, d]
+        if v is not None:
+            rec["v" + name] = v[:, d]
+    c = np.clip(np.round(np.asarray(colors)[:, :3] * 255), 0, 255).astype(np.uint8)
+    rec["red"], rec["green"], rec["blue"] = c[:, 0], c[:, 1], c[:, 2]
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    PlyData([PlyElement.describe(rec, "vertex")], text=False, byte_order="<").write(str(path))
+    return Path(path)
+
+
+def contact_sheet(path: Path, images: list[np.ndarray], labels: list[str], title: str = "",
+                  columns: int | None = None, panel_width: float = 3.2) -> Path:
+    """Key frames side by side (wrapping after `columns`), each labelled, on the dark background."""
+    n = len(images)
+    columns = columns or min(n, 5)
+    rows = int(np.ceil(n / columns))
+    h, w = images[0].shape[:2]
+    panel_h = panel_width * h / w
+    fig = Figure(figsize=(panel_width * columns, (panel_h + 0.35) * rows + (0.45 if title else 0.1)),
+                 dpi=150, facecolor=BACKGROUND)
+    FigureCanvasAgg(fig)
+    top = 1 - (0.45 if title else 0.1) / fig.get_figheight()
+    if title:
+        fig.text(0.5, 1 - 0.22 / fig.get_figheight(), title, color=TEXT, ha="center", va="center", fontsize=12)
+    cell_h = top / rows
+    for k, (img, label) in enumerate(zip(images, labels, strict=True)):
+        r, c = divmod(k, columns)
+        ax = fig.add_axes((c / columns + 0.004, top - (r + 1) * cell_h + 0.30 / fig.get_figheight(),
+                           1 / columns - 0.008, cell_h - 0.32 / fig.get_figheight()))
+        ax.imshow(img, interpolation="lanczos")
+        ax.set_axis_off()
+        ax.text(0.5, -0.02, label, transform=ax.transAxes, color=TEXT, ha="center", va="top", fontsize=10,
+                family="monospace")
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, facecolor=BACKGROUND)
+    return Path(path)
