@@ -95,15 +95,20 @@ class Numerics:
     """Discretisation choices (all structural).
 
     kernel: "quadratic" or "cubic" B-spline. transfer: "apic" (MLS-MPM, default), "pic" or "flip"
-    (flip_ratio blends FLIP with PIC). precision: "f32" or "f64".
+    (flip_ratio blends FLIP with PIC). precision: "f32" or "f64". scatter: how P2G avoids write races:
+    "colored" bins particles into slabs and scatters alternate slabs lock-free (fast on CPUs), "atomic" uses
+    atomic adds (GPUs); "auto" picks by arch.
     """
 
     kernel: str = "quadratic"
     transfer: str = "apic"
     flip_ratio: float = 0.95
     precision: str = "f32"
+    scatter: str = "auto"  # auto | colored (lock-free, CPU) | atomic (atomic adds, GPU)
 
     def __post_init__(self) -> None:
+        if self.scatter not in ("auto", "colored", "atomic"):
+            raise ValueError(f"scatter: must be 'auto', 'colored' or 'atomic', got {self.scatter!r}")
         if self.kernel not in ("quadratic", "cubic"):
             raise ValueError(f"kernel: must be 'quadratic' or 'cubic', got {self.kernel!r}")
         if self.transfer not in ("apic", "pic", "flip"):

@@ -18,7 +18,7 @@ from .errors import SimulationDiverged
 from .materials import Kind
 from .particles import Emitter, ParticleSet
 from .settings import Domain, Numerics, TimeStepping, Walls
-from .solver import CI, DI, Sizes, Structure, get_solver
+from .solver import CI, DI, SLAB_WIDTH, Sizes, Structure, get_solver, slab_budget
 
 MASS_MODELS = ("consistent", "legacy")
 GRADV_LIMIT = 0.2  # dt <= 0.2 / |grad v| (Sun, Shinar, Schroeder 2020)
@@ -81,7 +81,7 @@ class Simulation:
         self.structure = Structure(
             dim=dim, kernel=self.numerics.kernel, transfer=self.numerics.transfer, kinds=tuple(kinds),
             viscous=any(getattr(m.material, "viscosity", 0) > 0 for m in [*self.objects, *self.emitters]),
-            emitters=bool(self.emitters))
+            emitters=bool(self.emitters), scatter=self._scatter(arch))
         n0 = sum(o.n for o in self.objects)
         self._emit_caps = [e.capacity or self._default_capacity(e, emitter_duration) for e in self.emitters]
         capacity = n0 + sum(self._emit_caps)
@@ -94,12 +94,20 @@ class Simulation:
         self._emitted = [0] * len(self.emitters)
         self._stats = StepStats()
         self._injected = 0.0  # kinetic + potential energy brought in by emitters (J)
+        self._last_dt = 0.0
+        self._travel = 0.0  # cells the fastest particle may have moved since the last binning
+        self._rebin()
         first = self.diagnostics()
         self.initial_diagnostics = first
         self._energy_scale = (abs(first["kinetic"]) + abs(first["elastic"])
                               + first["mass"] * float(np.linalg.norm(self.gravity)) * max(domain.size))
 
     # ------------------------------------------------------------------ set-up
+    def _scatter(self, arch: str) -> str:
+        if self.numerics.scatter != "auto":
+            return self.numerics.scatter
+        return "colored" if arch == "cpu" else "atomic"
+
     def _default_capacity(self, e: Emitter, duration: float | None) -> int:
         stop = e.stop if math.isfinite(e.stop) else duration
         if stop is None:
@@ -144,26 +152,26 @@ class Simulation:
         s.dx[None] = dom.dx
         s.pad[None] = dom.padding
         s.flip_ratio[None] = self.numerics.flip_ratio
-        s.max_v[None] = float(max((np.max(np.sum(o.velocities**2, axis=1)) for o in self.objects), default=0.0))
-        c0 = max((m.material.p_wave_speed() for m in [*self.objects, *self.emitters]), default=0.0)
-        s.max_c[None] = c0**2
-        s.max_gradv[None] = 0.0
-        for e in self.emitters:
-            s.max_v[None] = max(s.max_v[None], e.speed**2)
+        v2 = max([float(np.max(np.sum(o.velocities**2, axis=1))) for o in self.objects]
+                 + [e.speed**2 for e in self.emitters])
+        c0 = max(m.material.p_wave_speed() for m in [*self.objects, *self.emitters])
+        # squared maxima of wave speed, particle speed and |grad v| from the last substep (host copy)
+        self._maxima = np.array([c0**2, v2, 0.0])
+        self._n_active = n0
 
     # ------------------------------------------------------------------ stepping
     @property
     def n_active(self) -> int:
-        return int(self.solver.n_active[None])
+        return self._n_active
 
     def _next_dt(self, t_end: float) -> tuple[float, float, float]:
         s, tc, dx = self.solver, self.time_cfg, self.domain.dx
-        c = math.sqrt(max(s.max_c[None], 0.0))
-        v = math.sqrt(max(s.max_v[None], 0.0))
+        c2, v2, g2 = self._maxima
+        c, v = math.sqrt(max(c2, 0.0)), math.sqrt(max(v2, 0.0))
         if tc.fixed_dt is not None:
             dt = tc.fixed_dt
         else:
-            gradv = math.sqrt(max(s.max_gradv[None], 0.0))
+            gradv = math.sqrt(max(g2, 0.0))
             dt = tc.max_dt
             if c + v > 0:
                 dt = min(dt, tc.cfl * dx / (c + v))
@@ -191,8 +199,42 @@ class Simulation:
             s.emit(n_new, self.t, list(e.position), list(e.direction), e.width, e.speed, e.speed * dt,
                    len(self.objects) + k, int(e.material.kind), pv, pm)
             self._emitted[k] += n_new
+            self._n_active += n_new
             pos = np.asarray(e.position)
             self._injected += n_new * pm * (0.5 * e.speed**2 - float(self.gravity @ pos))
+
+    def _rebin(self) -> None:
+        """Sort particles into slabs along the axis of largest extent for the lock-free scatter."""
+        s = self.solver
+        self._travel = 0.0
+        if self.structure.scatter != "colored":
+            return
+        n = self.n_active
+        x = s.x.to_numpy()[:n].astype(np.float64)
+        shift = 0.5 if self.numerics.kernel == "quadratic" else 1.0
+        base = np.floor((x + self.domain.padding * self.domain.dx) / self.domain.dx - shift)
+        hi = np.asarray(s.sz.grid) - self.numerics.stencil
+        base = np.clip(np.nan_to_num(base, nan=0.0), 0, hi).astype(np.int64)
+        axis = int(np.argmax(np.ptp(x, axis=0))) if n else 0
+        slab = base[:, axis] // SLAB_WIDTH
+        order = np.zeros(s.sz.capacity, np.int32)
+        order[:n] = np.argsort(slab, kind="stable")
+        start = np.zeros(s.n_slabs + 1, np.int32)
+        start[1:] = np.cumsum(np.bincount(slab, minlength=s.n_slabs)[:s.n_slabs])
+        s.order.from_numpy(order)
+        s.slab_start.from_numpy(start)
+        s.n_binned[None] = n
+        self._n_binned = n
+
+    def _maybe_rebin(self, v: float, dt: float) -> None:
+        """Re-bin before particles could have crossed into another slab's writing range."""
+        if self.structure.scatter != "colored":
+            return
+        dx = self.domain.dx
+        self._travel += v * self._last_dt / dx
+        unbinned = self._n_active - self._n_binned
+        if self._travel + 2.0 * v * dt / dx > slab_budget(self.numerics.stencil) or unbinned > 0.1 * self.n_active:
+            self._rebin()
 
     def advance(self, t_end: float) -> StepStats:
         """Step until time t_end (s). Raises SimulationDiverged when a check fails."""
@@ -202,7 +244,9 @@ class Simulation:
             dt, c, v = self._next_dt(t_end)
             if self.emitters:
                 self._emit(dt)
-            s.substep(dt)
+            self._maybe_rebin(v, dt)
+            self._maxima = s.substep(dt).to_numpy()
+            self._last_dt = dt
             stats.add(dt, c, v, dx)
             self.t += dt
             self.step_count += 1
@@ -228,8 +272,7 @@ class Simulation:
     def _check(self, stats: StepStats) -> None:
         s = self.solver
         lo, hi = self.time_cfg.j_range
-        s.run_checks(lo, hi)
-        ck = s.check.to_numpy()
+        ck = s.run_checks(lo, hi).to_numpy()
         fail = None
         if ck[CI["nan"]] > 0:
             fail = ("nan", int(ck[CI["nan_particle"]]),
@@ -241,8 +284,7 @@ class Simulation:
             fail = ("outside_domain", int(ck[CI["outside_particle"]]),
                     f"{int(ck[CI['outside']])} particles left the domain")
         elif stats.cfl_advective > 1.0:
-            v2 = s.max_v[None]
-            s.worst_particle(v2 * 0.999999)
+            s.worst_particle(self._maxima[1] * 0.999999)
             fail = ("cfl", int(s.check[CI["worst"]]),
                     f"advective CFL {stats.cfl_advective:.3g} > 1: particles skip cells")
         if fail:
@@ -253,7 +295,7 @@ class Simulation:
         growth = diag["total"] - self.initial_diagnostics["total"] - self._injected
         limit = self.time_cfg.energy_growth * (self._energy_scale + self._injected)
         if growth > limit:
-            self.solver.worst_particle(self.solver.max_v[None] * 0.999999)
+            self.solver.worst_particle(self._maxima[1] * 0.999999)
             raise SimulationDiverged(
                 check="energy", time=self.t, step=self.step_count, particle=int(self.solver.check[CI["worst"]]),
                 detail=f"total energy rose by {growth:.4g} J over start plus inflow (limit {limit:.4g} J)",

@@ -23,6 +23,12 @@ DI = {k: i for i, k in enumerate(DIAG)}
 CHECK = ("nan", "outside", "min_J", "max_J", "nan_particle", "outside_particle", "j_particle", "worst")
 CI = {k: i for i, k in enumerate(CHECK)}
 N_DIAG, N_CHECK = len(DIAG), len(CHECK)
+SLAB_WIDTH = 8  # grid nodes per slab of the colored (lock-free) scatter
+
+
+def slab_budget(stencil: int) -> int:
+    """Cells a particle may travel after binning before slabs of one colour could write the same node."""
+    return (SLAB_WIDTH - stencil + 1) // 2
 
 
 @dataclass(frozen=True)
@@ -33,6 +39,7 @@ class Structure:
     kinds: tuple[int, ...]  # sorted material kinds present
     viscous: bool
     emitters: bool
+    scatter: str = "colored"  # colored: lock-free P2G over binned slabs (CPU); atomic: atomic adds (GPU)
 
     @property
     def stencil(self) -> int:
@@ -119,6 +126,12 @@ class Solver:
         self.obj_lo = ti.Vector.field(dim, float, sz.n_objects)
         self.obj_hi = ti.Vector.field(dim, float, sz.n_objects)
         self.check = ti.field(float, len(CHECK))
+        # colored scatter: particles binned into slabs of SLAB_WIDTH nodes along one axis; slabs of one
+        # parity never write the same grid node, so each slab is scattered by one thread without atomics
+        self.n_slabs = 2 * ((max(self.sz.grid) // SLAB_WIDTH + 3) // 2)  # even: two colours of equal count
+        self.order = ti.field(ti.i32, cap)
+        self.slab_start = ti.field(ti.i32, self.n_slabs + 1)
+        self.n_binned = ti.field(ti.i32, ())
         self._build()
 
     # ------------------------------------------------------------------ kernels
@@ -137,6 +150,8 @@ class Solver:
         wall_type, wall_mu, gravity = self.wall_type, self.wall_mu, self.gravity
         origin, upper, dxf, pad, flip_ratio = self.origin, self.upper, self.dx, self.pad, self.flip_ratio
         max_c, max_v, max_gradv = self.max_c, self.max_v, self.max_gradv
+        colored = st.scatter == "colored"
+        order, slab_start, n_binned, n_slabs = self.order, self.slab_start, self.n_binned, self.n_slabs
         grid_hi = ti.Vector([n - S for n in self.sz.grid])
         n_nodes = ti.Vector(list(self.sz.grid))
 
@@ -207,29 +222,45 @@ class Solver:
                             c2 = wave_speed2(prm, Fe.determinant(), 1.0)
             return tau, c2
 
+        @ti.func
+        def p2g_particle(p, dt, dx, D_inv, atomic: ti.template()):
+            base, fx, w = stencil_of(p)
+            tau, c2 = constitutive(p, dt)
+            ti.atomic_max(max_c[None], c2)
+            affine = (-dt * vol[p] * D_inv) * tau
+            if ti.static(apic):
+                affine += mass[p] * C[p]
+            mv = mass[p] * v[p]
+            for offset in ti.static(ti.grouped(ti.ndrange(*((S,) * dim)))):
+                dpos = (offset - fx) * dx
+                wt = 1.0
+                for d in ti.static(range(dim)):
+                    wt *= w[offset[d]][d]
+                node = base + offset
+                if ti.static(atomic):
+                    grid_v[node] += wt * (mv + affine @ dpos)
+                    grid_m[node] += wt * mass[p]
+                else:
+                    grid_v[node] = grid_v[node] + wt * (mv + affine @ dpos)
+                    grid_m[node] = grid_m[node] + wt * mass[p]
+
         @ti.kernel
-        def substep(dt: float):
+        def substep(dt: float) -> ti.types.vector(3, float):
             for I_ in ti.grouped(grid_m):
                 grid_v[I_] = ti.zero(grid_v[I_])
                 grid_m[I_] = 0.0
             dx = dxf[None]
             D_inv = D_inv_factor / (dx * dx)
             max_c[None] = 0.0
-            for p in range(n_active[None]):  # P2G with the MLS stress term
-                base, fx, w = stencil_of(p)
-                tau, c2 = constitutive(p, dt)
-                ti.atomic_max(max_c[None], c2)
-                affine = (-dt * vol[p] * D_inv) * tau
-                if ti.static(apic):
-                    affine += mass[p] * C[p]
-                mv = mass[p] * v[p]
-                for offset in ti.static(ti.grouped(ti.ndrange(*((S,) * dim)))):
-                    dpos = (offset - fx) * dx
-                    wt = 1.0
-                    for d in ti.static(range(dim)):
-                        wt *= w[offset[d]][d]
-                    grid_v[base + offset] += wt * (mv + affine @ dpos)
-                    grid_m[base + offset] += wt * mass[p]
+            if ti.static(colored):
+                for color in ti.static(range(2)):
+                    ti.loop_config(block_dim=1)
+                    for k in range(n_slabs // 2):  # every other slab in parallel, each slab serially
+                        s_ = 2 * k + color
+                        for j in range(slab_start[s_], slab_start[s_ + 1]):
+                            p2g_particle(order[j], dt, dx, D_inv, False)
+            for p in range(n_binned[None], n_active[None]):  # not yet binned (or GPU): atomic adds
+                p2g_particle(p, dt, dx, D_inv, True)
             for I_ in ti.grouped(grid_m):  # grid update and walls
                 if grid_m[I_] > 0:
                     gv = grid_v[I_] / grid_m[I_]
@@ -283,6 +314,7 @@ class Solver:
                 C[p] = new_C
                 ti.atomic_max(max_v[None], new_v.norm_sqr())
                 ti.atomic_max(max_gradv[None], new_C.norm_sqr())
+            return ti.Vector([max_c[None], max_v[None], max_gradv[None]])
 
         @ti.func
         def energy_density(p):
@@ -382,7 +414,7 @@ class Solver:
             return ti.cast((bits & int_t(exp_mask)) != int_t(exp_mask), ti.i32)
 
         @ti.kernel
-        def run_checks(j_lo: float, j_hi: float):
+        def run_checks(j_lo: float, j_hi: float) -> ti.types.vector(N_CHECK, float):
             for i in range(N_CHECK - 1):
                 check[i] = 0.0
             check[CI["min_J"]] = 1e30
@@ -417,6 +449,7 @@ class Solver:
                     if out:
                         check[CI["outside"]] += 1.0
                         ti.atomic_min(check[CI["outside_particle"]], ti.cast(p, float))
+            return ti.Vector([check[i] for i in ti.static(range(N_CHECK))])
 
         @ti.kernel
         def worst_particle(speed2: float):
@@ -448,6 +481,7 @@ class Solver:
                 if ti.static(st.plastic):
                     pw[p] = 0.0
             n_active[None] = n
+            n_binned[None] = 0
 
         self.substep, self.diagnostics, self.run_checks = substep, diagnostics, run_checks
         self.worst_particle, self.load = worst_particle, load

@@ -116,3 +116,18 @@ def test_water_column_conserves_mass_and_stays_finite():
     assert 0.5 < d["min_J"] and d["max_J"] < 1.5  # weakly compressible: density stays near rest
     # the column has spread out along the floor
     assert d["object_bbox_max"][0, 0] > 0.6
+
+
+def test_lock_free_scatter_matches_atomic_scatter():
+    """The binned, colored P2G must give the same answer as plain atomic adds (up to float rounding)."""
+    from engine import Numerics
+
+    results = []
+    for scatter in ("colored", "atomic"):
+        rng = np.random.default_rng(3)
+        pos = rng.random((600, 2)) * 0.3 + 0.2
+        objs = [ParticleSet("jelly", pos, Elastic(E=2e4, nu=0.3), volume=0.09, velocities=np.array([2.0, -1.0]))]
+        sim = Simulation(Domain(dim=2, size=(1.0, 1.0), n_grid=48), objs, numerics=Numerics(scatter=scatter))
+        sim.advance(0.2)  # long enough to re-bin several times as the body crosses slabs
+        results.append(sim.particles(("x",))["x"])
+    assert np.abs(results[0] - results[1]).max() < 1e-4
