@@ -165,7 +165,7 @@ class Simulation:
         return self._n_active
 
     def _next_dt(self, t_end: float) -> tuple[float, float, float]:
-        s, tc, dx = self.solver, self.time_cfg, self.domain.dx
+        tc, dx = self.time_cfg, self.domain.dx
         c2, v2, g2 = self._maxima
         c, v = math.sqrt(max(c2, 0.0)), math.sqrt(max(v2, 0.0))
         if tc.fixed_dt is not None:

@@ -186,8 +186,26 @@ def _run_locked(pdir: Path) -> dict:
     return done
 
 
+def _die_with_parent() -> None:
+    """With $SWEEP_PARENT_PID set (by the executors), get SIGKILL when the launching process dies, so a
+    killed sweep leaves no orphan worker behind to race its resumed self (Linux only)."""
+    parent = os.environ.get("SWEEP_PARENT_PID")
+    if not parent or not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+        import signal
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return
+    if os.getppid() != int(parent):  # the parent died before prctl took effect
+        os._exit(1)
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
+    _die_with_parent()
     if len(argv) != 1:
         print("usage: python -m experiments.runner POINT_DIR", file=sys.stderr)
         return 2
