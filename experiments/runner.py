@@ -165,7 +165,7 @@ def _run_locked(pdir: Path) -> dict:
     try:
         from .scene_bridge import load_scene
 
-        spec = load_scene(cfg["scene"])
+        spec = load_scene(cfg["scene"], file=cfg.get("scene_file"))
         outcome = run_scene(spec, pdir, record=cfg.get("record"), threads=threads, arch=arch,
                             metrics=cfg.get("metrics") or ())
     except Exception as err:  # scene did not load or build: record it as a failed point

@@ -1,0 +1,92 @@
+"""What `sweep run` shows: one overall progress bar with ETA, one line per finished point, a final table."""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any
+
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.table import Table
+
+from . import points
+from .storage import read_json
+from .summary import BAD, EXPECTED, OK
+
+STYLE = {OK: "green", EXPECTED: "yellow", "diverged": "red", "failed": "bold red", "pending": "dim",
+         "running": "cyan"}
+KEY_METRICS = 3
+
+
+def make_console(stderr: bool = True) -> Console:
+    """A rich console; when the output is not a terminal, wide enough that tables are not squeezed."""
+    c = Console(stderr=stderr)
+    if not c.is_terminal:
+        c = Console(stderr=stderr, width=200)
+    return c
+
+
+def fmt(v: Any) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return "-" if math.isnan(v) else f"{v:.4g}"
+    return str(v)
+
+
+def styled(status: str) -> str:
+    return f"[{STYLE.get(status, 'white')}]{status}[/]"
+
+
+class SweepProgress:
+    """Context manager around rich.Progress; `finished(job, done, status)` prints the point's line."""
+
+    def __init__(self, total: int, key_metrics: list[str], console: Console | None = None):
+        self.console = console or make_console()
+        self.key_metrics = key_metrics[:KEY_METRICS]
+        self.progress = Progress(TextColumn("[bold]sweep"), BarColumn(), MofNCompleteColumn(),
+                                 TextColumn("elapsed"), TimeElapsedColumn(), TextColumn("ETA"),
+                                 TimeRemainingColumn(), console=self.console, transient=False)
+        self.task = self.progress.add_task("points", total=total)
+
+    def __enter__(self) -> SweepProgress:
+        self.progress.start()
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.progress.stop()
+
+    def started(self, job: Any) -> None:
+        pass
+
+    def finished(self, job: Any, done: dict, status: str) -> None:
+        try:
+            m = read_json(job.dir / points.METRICS).get("metrics") or {}
+        except (OSError, json.JSONDecodeError):
+            m = {}
+        parts = [f"{k}={fmt(m[k])}" for k in self.key_metrics if k in m]
+        msg = ""
+        if status in BAD or status == EXPECTED:
+            msg = (done.get("message") or "").splitlines()[0][:160] if done.get("message") else ""
+        wall = done.get("wall_time")
+        self.progress.console.print(
+            f"{styled(status)}  {job.label}  [dim]{fmt(wall)} s[/]  {'  '.join(parts)}"
+            + (f"  [dim]{msg}[/]" if msg else ""), highlight=False, soft_wrap=True)
+        self.progress.advance(self.task)
+
+
+def final_table(df: Any, aliases: list[str], metric_cols: list[str], console: Console, title: str = "") -> None:
+    t = Table(title=title or None, show_lines=False)
+    for a in aliases:
+        t.add_column(a, justify="right")
+    t.add_column("status")
+    t.add_column("wall (s)", justify="right")
+    t.add_column("substeps", justify="right")
+    for c in metric_cols:
+        t.add_column(c, justify="right")
+    for _, row in df.iterrows():
+        sub = row["substeps"]
+        t.add_row(*[fmt(row[a]) for a in aliases], styled(row["status"]), fmt(row["wall_time"]),
+                  "-" if sub is None or str(sub) == "<NA>" else str(int(sub)), *[fmt(row[c]) for c in metric_cols])
+    console.print(t)

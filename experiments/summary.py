@@ -1,0 +1,212 @@
+"""The sweep's table of points: statuses, wall times and metrics, as `summary.csv` (one row per point) and
+`metrics.nc` (an xarray Dataset with the sweep axes as dimensions).
+
+A sweep directory holds `sweep.json` (the expanded plan, written by `sweep run`) and `points/<key>/`.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import points
+from .errors import ConfigError
+from .storage import read_json, write_text_atomic
+
+SWEEP_FILE = "sweep.json"
+SUMMARY_CSV = "summary.csv"
+METRICS_NC = "metrics.nc"
+OK, DIVERGED, EXPECTED, FAILED, PENDING, RUNNING = "ok", "diverged", "diverged (expected)", "failed", "pending", \
+    "running"
+BAD = (FAILED, DIVERGED)  # statuses that make `sweep run` exit 1
+FIXED = ("status", "wall_time", "substeps")
+TRAILING = ("diverged_check", "diverged_time", "point", "message")
+
+
+def load_meta(sweep_dir: str | os.PathLike) -> dict:
+    path = Path(sweep_dir) / SWEEP_FILE
+    if not path.is_file():
+        raise ConfigError(f"not a sweep directory (no {SWEEP_FILE}); run `sweep run` first", where=str(sweep_dir))
+    try:
+        return read_json(path)
+    except (OSError, json.JSONDecodeError) as e:
+        raise ConfigError(f"unreadable {SWEEP_FILE}: {e}", where=str(sweep_dir)) from None
+
+
+def final_status(done: dict | None, expected: bool, pdir: Path | None = None) -> str:
+    if done is None:
+        return RUNNING if pdir is not None and _locked(pdir) else PENDING
+    s = done.get("status", FAILED)
+    if s == DIVERGED and expected:
+        return EXPECTED
+    return s
+
+
+def _locked(pdir: Path) -> bool:
+    lock = pdir / points.LOCK
+    if not lock.exists():
+        return False
+    try:
+        with open(lock, "a+") as fh:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return True
+    except OSError:
+        return False
+    return False
+
+
+def _scalar(v: Any) -> Any:
+    """Axis values for tables: lists and mappings as compact JSON."""
+    return json.dumps(v, separators=(",", ":")) if isinstance(v, list | dict) else v
+
+
+def point_rows(sweep_dir: str | os.PathLike, meta: dict | None = None) -> list[dict]:
+    """One dict per planned point: aliases, status, wall_time (s), substeps, metrics, divergence, key, message."""
+    sweep_dir = Path(sweep_dir)
+    meta = meta or load_meta(sweep_dir)
+    rows = []
+    for p in meta["points"]:
+        pdir = points.point_dir(sweep_dir, p["key"])
+        done = points.read_done(pdir)
+        row: dict[str, Any] = {a: _scalar(p["values"].get(a)) for a in meta["aliases"]}
+        row["status"] = final_status(done, p.get("expected_divergence", False), pdir)
+        row["wall_time"] = float(done["wall_time"]) if done and done.get("wall_time") is not None else math.nan
+        row["substeps"] = int(done["substeps"]) if done and done.get("substeps") is not None else None
+        mvals: dict[str, float] = {}
+        if done is not None:
+            try:
+                mvals = read_json(pdir / points.METRICS).get("metrics") or {}
+            except (OSError, json.JSONDecodeError):
+                mvals = {}
+        row["_metrics"] = mvals
+        div = (done or {}).get("divergence") or {}
+        row["diverged_check"] = div.get("check")
+        row["diverged_time"] = div.get("time", math.nan) if div else math.nan
+        row["point"] = p["key"]
+        row["message"] = (done or {}).get("message") or ""
+        rows.append(row)
+    cols = metric_columns(meta, rows)
+    for row in rows:
+        m = row.pop("_metrics")
+        for c in cols:
+            row[c] = _float(m.get(c))
+    return rows
+
+
+def _float(v: Any) -> float:
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def metric_columns(meta: dict, rows: list[dict]) -> list[str]:
+    """Metric columns in the order of the experiment's metrics (a dict metric's keys sorted after it)."""
+    seen = set()
+    for r in rows:
+        seen.update(r.get("_metrics", {}))
+    out: list[str] = []
+    for col in meta.get("metric_columns", []):
+        if col in seen or not any(s.startswith(col + ".") for s in seen):
+            out.append(col)
+        out.extend(sorted(s for s in seen if s.startswith(col + ".")))
+    out.extend(sorted(seen - set(out)))
+    return out
+
+
+def table(sweep_dir: str | os.PathLike, meta: dict | None = None):
+    """The summary as a pandas DataFrame: aliases, status, wall_time, substeps, metrics, diverged_*, point."""
+    import pandas as pd
+
+    meta = meta or load_meta(sweep_dir)
+    rows = point_rows(sweep_dir, meta)
+    metric_cols = [c for c in (rows[0] if rows else {}) if c not in (*meta["aliases"], *FIXED, *TRAILING)]
+    order = [*meta["aliases"], *FIXED, *metric_cols, *TRAILING]
+    df = pd.DataFrame(rows, columns=order)
+    df["substeps"] = df["substeps"].astype("Int64")
+    return df
+
+
+def _coord(values: list) -> np.ndarray:
+    vals = [_scalar(v) for v in values]
+    arr = np.asarray(vals)
+    if arr.dtype == bool:
+        return arr.astype(np.uint8)  # h5netcdf rejects bool
+    if arr.dtype.kind in "US":
+        return arr.astype(object)
+    return arr
+
+
+def dataset(sweep_dir: str | os.PathLike, meta: dict | None = None, df=None):
+    """Metrics as an xarray Dataset over the sweep dimensions (zip groups: the first alias is the dimension,
+    the others coordinates along it); NaN where a point has no value."""
+    import pandas as pd
+    import xarray as xr
+
+    from . import metrics as registry
+
+    sweep_dir = Path(sweep_dir)
+    meta = meta or load_meta(sweep_dir)
+    df = table(sweep_dir, meta) if df is None else df
+    dims = meta["dims"]
+    shape = tuple(len(d["values"][d["aliases"][0]]) for d in dims)
+    dim_names = tuple(d["name"] for d in dims)
+    coords: dict[str, Any] = {}
+    for d in dims:
+        for a in d["aliases"]:
+            coords[a] = xr.Variable((d["name"],), _coord(d["values"][a]),
+                                    attrs={"units": d["units"].get(a, "unknown"), "long_name": f"sweep axis {a}"})
+    specs = meta.get("metrics", [])
+    metric_cols = [c for c in df.columns if c not in (*meta["aliases"], *FIXED, *TRAILING)]
+    data = {c: np.full(shape, np.nan) for c in [*metric_cols, "wall_time", "substeps", "diverged_time"]}
+    status = np.full(shape, PENDING, dtype=object)
+    key = np.full(shape, "", dtype=object)
+    for p, (_, row) in zip(meta["points"], df.iterrows(), strict=True):
+        idx = tuple(p["index"][n] for n in dim_names)
+        for c in data:
+            v = row[c]
+            data[c][idx] = np.nan if pd.isna(v) else float(v)
+        status[idx] = row["status"]
+        key[idx] = row["point"]
+    variables: dict[str, Any] = {}
+    for c in metric_cols:
+        variables[c] = xr.Variable(dim_names, data[c], attrs={"units": registry.units_of(specs, c),
+                                                              "long_name": f"metric {c}"})
+    variables["wall_time"] = xr.Variable(dim_names, data["wall_time"],
+                                         attrs={"units": "s", "long_name": "wall time of the point's run"})
+    variables["substeps"] = xr.Variable(dim_names, data["substeps"],
+                                        attrs={"units": "1", "long_name": "substeps taken"})
+    variables["diverged_time"] = xr.Variable(dim_names, data["diverged_time"],
+                                             attrs={"units": "s", "long_name": "simulation time of divergence"})
+    variables["status"] = xr.Variable(dim_names, status, attrs={"units": "-", "long_name": "point status"})
+    variables["point"] = xr.Variable(dim_names, key, attrs={"units": "-", "long_name": "point directory key"})
+    ds = xr.Dataset(variables, coords=coords)
+    ds.attrs.update({"name": meta.get("name", ""), "profile": meta.get("profile") or "",
+                     "aliases": json.dumps(meta["aliases"]), "dims": json.dumps([d["name"] for d in dims])})
+    return ds
+
+
+def write_summary(sweep_dir: str | os.PathLike, meta: dict | None = None) -> tuple[Path, Path]:
+    """Write DIR/summary.csv and DIR/metrics.nc (each to a temporary name, then moved into place)."""
+    sweep_dir = Path(sweep_dir)
+    meta = meta or load_meta(sweep_dir)
+    df = table(sweep_dir, meta)
+    csv = sweep_dir / SUMMARY_CSV
+    write_text_atomic(csv, df.to_csv(index=False))
+    nc = sweep_dir / METRICS_NC
+    write_dataset(dataset(sweep_dir, meta, df), nc)
+    return csv, nc
+
+
+def write_dataset(ds, path: str | os.PathLike) -> None:
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    ds.to_netcdf(tmp, engine="h5netcdf")
+    os.replace(tmp, path)
