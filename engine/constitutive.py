@@ -27,7 +27,7 @@ def svd(F):
     return ti.svd(F)
 
 
-def make_updates(dim: int):
+def make_updates(dim: int, viscous: bool = True):
 
     @ti.func
     def corotated_psi(mu, lam, sig, J):
@@ -41,7 +41,7 @@ def make_updates(dim: int):
         """tau = K J (J - 1) I, plus J * eta (C + C^T - 2/d tr C I) when the object is viscous."""
         K, eta = prm[COL["lam"]], prm[COL["viscosity"]]
         tau = K * J * (J - 1.0) * ti.Matrix.identity(float, dim)
-        if eta > 0:
+        if ti.static(viscous):
             tau += J * eta * (C + C.transpose() - (2.0 / dim) * C.trace() * ti.Matrix.identity(float, dim))
         return tau
 

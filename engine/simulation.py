@@ -324,10 +324,18 @@ class Simulation:
         return out
 
     def particles(self, names: Sequence[str] = ("x", "v")) -> dict[str, np.ndarray]:
-        """Particle arrays over the whole pool (capacity rows); rows of unborn particles are NaN."""
+        """Particle arrays over the whole pool (capacity rows); rows of unborn particles are NaN.
+
+        Names: x (m), v (m/s), C (1/s), F, J, Jp, stress (von Mises Cauchy stress, Pa)."""
         s, n = self.solver, self.n_active
         out = {}
         for name in names:
+            if name == "stress":
+                s.particle_stress()
+                a = s.stress_out.to_numpy().astype(np.float64)
+                a[n:] = np.nan
+                out[name] = a
+                continue
             f = getattr(s, {"x": "x", "v": "v", "F": "F", "C": "C", "J": "J", "Jp": "Jp"}[name])
             if f is None:
                 continue

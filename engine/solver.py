@@ -126,6 +126,7 @@ class Solver:
         self.obj_lo = ti.Vector.field(dim, float, sz.n_objects)
         self.obj_hi = ti.Vector.field(dim, float, sz.n_objects)
         self.check = ti.field(float, len(CHECK))
+        self.stress_out = ti.field(float, cap)
         # colored scatter: particles binned into slabs of SLAB_WIDTH nodes along one axis; slabs of one
         # parity never write the same grid node, so each slab is scattered by one thread without atomics
         self.n_slabs = 2 * ((max(self.sz.grid) // SLAB_WIDTH + 3) // 2)  # even: two colours of equal count
@@ -143,7 +144,7 @@ class Solver:
         quadratic = st.kernel == "quadratic"
         apic, flip = st.transfer == "apic", st.transfer == "flip"
         D_inv_factor = 4.0 if quadratic else 3.0
-        upd = make_updates(dim)
+        upd = make_updates(dim, viscous=st.viscous)
         x, v, C, F, J, Jp, pw = self.x, self.v, self.C, self.F, self.J, self.Jp, self.plastic_work
         mass, vol, obj, kind, birth, n_active = self.mass, self.vol, self.obj, self.kind, self.birth, self.n_active
         prm_f, grid_v, grid_m, grid_v0 = self.obj_param, self.grid_v, self.grid_m, self.grid_v0
@@ -269,10 +270,13 @@ class Solver:
                     gv += dt * gravity[None]
                     for d in ti.static(range(dim)):
                         side = -1
-                        # wall nodes lie outside [0, size]: node pad is x = 0, node pad + cells is x = size
-                        if I_[d] < pad[None]:
+                        # node pad is x = 0 and node pad + cells is x = size. Nodes beyond are wall nodes; a
+                        # sticky or slip wall also holds the node on the wall itself, so that the particle layer
+                        # touching it cannot lift off, while a separating wall lets the body leave freely
+                        lo_node, hi_node = pad[None], n_nodes[d] - 2 - pad[None]
+                        if I_[d] < lo_node or (I_[d] == lo_node and wall_type[2 * d] != 2):
                             side = 2 * d
-                        elif I_[d] > n_nodes[d] - 2 - pad[None]:
+                        elif I_[d] > hi_node or (I_[d] == hi_node and wall_type[2 * d + 1] != 2):
                             side = 2 * d + 1
                         if side >= 0:
                             sign = ti.select(side % 2 == 0, 1.0, -1.0)  # inward normal along axis d
@@ -483,6 +487,36 @@ class Solver:
             n_active[None] = n
             n_binned[None] = 0
 
+        stress_out = self.stress_out
+
+        @ti.kernel
+        def particle_stress():
+            """Von Mises equivalent of the Cauchy stress (Pa) of each particle, into stress_out."""
+            for p in range(n_active[None]):
+                tau = ti.Matrix.zero(float, dim, dim)
+                prm = prm_f[obj[p]]
+                k = 0
+                if ti.static(not single):
+                    k = kind[p]
+                for kk in ti.static(kinds):
+                    if ti.static(single) or k == int(kk):
+                        if ti.static(kk == Kind.WATER):
+                            tau = upd["water"](J[p], prm, C[p])
+                        elif ti.static(kk == Kind.COROTATED):
+                            tau = upd["corotated"](F[p], prm)
+                        elif ti.static(kk == Kind.NEO_HOOKEAN):
+                            tau = upd["neo_hookean"](F[p], prm)
+                        elif ti.static(kk == Kind.SNOW):
+                            t_, Fe, Jp_new, dW = upd["snow"](F[p], Jp[p], prm)  # F is already on the yield surface
+                            tau = t_
+                        elif ti.static(kk == Kind.SAND):
+                            t_, Fe, dW = upd["sand"](F[p], prm)
+                            tau = t_
+                sigma = tau / ti.max(det_of(p), 1e-6)
+                dev = sigma - sigma.trace() / dim * ti.Matrix.identity(float, dim)
+                stress_out[p] = ti.sqrt(1.5 * (dev * dev).sum())
+
+        self.particle_stress = particle_stress
         self.substep, self.diagnostics, self.run_checks = substep, diagnostics, run_checks
         self.worst_particle, self.load = worst_particle, load
 
