@@ -7,7 +7,8 @@ See docs/scenes.md for the file format.
 """
 
 from .builder import Scene
+from .checks import SceneWarning
 from .load import load_scene, read_yaml
 from .schema import SceneSpec
 
-__all__ = ["Scene", "SceneSpec", "load_scene", "read_yaml"]
+__all__ = ["Scene", "SceneWarning", "SceneSpec", "load_scene", "read_yaml"]

@@ -13,6 +13,11 @@ from experiments.errors import ConfigError, ConfigErrors
 from .schema import SceneSpec
 
 TOL = 1e-9
+
+
+class SceneWarning(UserWarning):
+    """A scene that loads but is probably not what was meant."""
+
 MIN_PPC = 0.9  # warn below about one particle per cell
 
 
@@ -114,7 +119,7 @@ def _check_object(spec: SceneSpec, name: str, err) -> None:
     if per_cell < MIN_PPC:
         warnings.warn(f"{where}: only {per_cell:.2g} particles per cell ({n} particles in "
                       f"{shape.measure / spec.dx**dim:.3g} cells): fewer than about one particle per cell, "
-                      "the body may break apart numerically", stacklevel=4)
+                      "the body may break apart numerically", SceneWarning, stacklevel=4)
 
 
 def _check_emitter(spec: SceneSpec, name: str, err) -> None:
@@ -143,7 +148,8 @@ def _check_emitter(spec: SceneSpec, name: str, err) -> None:
     ratio = rate * pv / (e.speed * nozzle_area(e, dim))
     if not 0.5 <= ratio <= 2.0:
         warnings.warn(f"{where}: the jet carries {ratio:.2g} x the volume its nozzle passes at this speed "
-                      "(rate x particle volume vs speed x width): it starts far from rest density", stacklevel=4)
+                      "(rate x particle volume vs speed x width): it starts far from rest density",
+                      SceneWarning, stacklevel=4)
 
 
 def _across(d: np.ndarray) -> np.ndarray:
@@ -169,4 +175,4 @@ def _warn_overlaps(spec: SceneSpec) -> None:
             inside = int(sb.contains(spec.positions(a)).sum())
             if inside:
                 warnings.warn(f"objects {a!r} and {b!r} overlap: {inside} particles of {a!r} lie inside {b!r}",
-                              stacklevel=4)
+                              SceneWarning, stacklevel=4)
