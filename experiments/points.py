@@ -25,7 +25,7 @@ PROVENANCE = "provenance.json"
 ERROR = "error.txt"
 LOG = "log.txt"
 LOCK = ".lock"
-OUTPUTS = (RUN_FILE, METRICS, PROVENANCE, ERROR, DONE)
+OUTPUTS = (RUN_FILE, RUN_FILE + ".tmp", METRICS, PROVENANCE, ERROR, DONE)
 HASH_LENGTH = 16
 
 
@@ -58,9 +58,9 @@ def write_done(pdir: str | os.PathLike, record: dict) -> None:
 
 
 def clean_outputs(pdir: str | os.PathLike) -> None:
-    """Remove what an unfinished attempt left behind (keeps config.json)."""
+    """Remove what an unfinished attempt left behind (keeps config.json and the log being written)."""
     pdir = Path(pdir)
-    for name in (*OUTPUTS, LOG):
+    for name in OUTPUTS:
         try:
             (pdir / name).unlink()
         except FileNotFoundError:

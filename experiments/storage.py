@@ -109,12 +109,16 @@ class RunWriter:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         if self.path.exists():
             self.path.unlink()
-        self.f = h5netcdf.File(self.path, "w")
+        # Laid out under a temporary name, flushed, then renamed: `run.nc` never exists half-created.
+        tmp = self.path.with_name(self.path.name + ".tmp")
+        self.f = h5netcdf.File(tmp, "w")
         try:
             self._create(scene or {}, colors, attrs or {})
         except BaseException:
             self.f.close()
+            tmp.unlink(missing_ok=True)
             raise
+        os.replace(tmp, self.path)
 
     # ------------------------------------------------------------------ layout
     def _var(self, name: str, dims: tuple[str, ...], dtype: Any, units: str, long_name: str,
@@ -220,7 +224,13 @@ class RunWriter:
         f.attrs["created"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
         for k, v in attrs.items():
             f.attrs[k] = v
-        f.flush()
+        self._sync()
+
+    def _sync(self) -> None:
+        """Push everything to the file: h5netcdf's flush() does not flush HDF5's own caches, so a run killed
+        between frames would leave a file with dangling metadata."""
+        self.f.flush()
+        self.f._h5file.flush()
 
     def _write_static(self) -> None:
         st = self.sim.static_particle_data()
@@ -270,7 +280,7 @@ class RunWriter:
             snapshot = frame.index % self.record.every == 0
         if snapshot and self.record.fields:
             self._snapshot(frame, sim)
-        f.flush()
+        self._sync()
 
     def _snapshot(self, frame: Any, sim: Any) -> None:
         f, j = self.f, self.n_snapshots
