@@ -66,6 +66,17 @@ def _run_scene():
     return run_scene
 
 
+def _record(args) -> dict:
+    """Positions and velocities every `--every` frames, plus stress for `--color stress` if storage has it."""
+    fields = ["position", "velocity"]
+    if args.color == "stress":
+        from experiments import storage
+
+        if "stress" in getattr(storage, "PARTICLE_FIELDS", {}):
+            fields.append("stress")
+    return {"fields": fields, "every": args.every}
+
+
 def _simulate(spec, out: Path, args):
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -75,7 +86,7 @@ def _simulate(spec, out: Path, args):
     with Progress(*columns, disable=args.quiet, transient=True) as bar:
         task = bar.add_task(spec.name, total=n_frames + 1, t=0.0)
         progress = lambda frame: bar.update(task, advance=1, t=frame.time)  # noqa: E731
-        return _run_scene()(spec, out, record={"every": args.every}, threads=args.threads, progress=progress)
+        return _run_scene()(spec, out, record=_record(args), threads=args.threads, progress=progress)
 
 
 def run(args) -> int:
