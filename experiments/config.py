@@ -109,9 +109,11 @@ class Axis(Strict):
         n = max(0, math.ceil((r.stop - r.start) / r.step - 1e-9))
         return [_clean(r.start + i * r.step) for i in range(n)]
 
-    def coord_units(self) -> str:
+    def coord_units(self, values: list | None = None) -> str:
         if self.units:
             return self.units
+        if values and not any(isinstance(v, int | float) and not isinstance(v, bool) for v in values):
+            return "-"  # names, flags, mappings
         keys = [p for p in split_path(self.path) if isinstance(p, str)]
         return UNITS_BY_KEY.get(keys[-1], "unknown") if keys else "unknown"
 
@@ -521,9 +523,9 @@ def _dims(exp: Experiment, base_scene: dict, file: str | None) -> list[Dim]:
                                   file=file)
             g.aliases.append(ax.alias)
             g.values[ax.alias] = vals
-            g.units[ax.alias] = ax.coord_units()
+            g.units[ax.alias] = ax.coord_units(vals)
             continue
-        d = Dim(name=ax.alias, aliases=[ax.alias], values={ax.alias: vals}, units={ax.alias: ax.coord_units()})
+        d = Dim(name=ax.alias, aliases=[ax.alias], values={ax.alias: vals}, units={ax.alias: ax.coord_units(vals)})
         dims.append(d)
         if ax.zip is not None:
             groups[ax.zip] = d

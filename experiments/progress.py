@@ -7,6 +7,7 @@ import math
 from typing import Any
 
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
@@ -71,8 +72,8 @@ class SweepProgress:
             msg = (done.get("message") or "").splitlines()[0][:160] if done.get("message") else ""
         wall = done.get("wall_time")
         self.progress.console.print(
-            f"{styled(status)}  {job.label}  [dim]{fmt(wall)} s[/]  {'  '.join(parts)}"
-            + (f"  [dim]{msg}[/]" if msg else ""), highlight=False, soft_wrap=True)
+            f"{styled(status)}  {escape(job.label)}  [dim]{fmt(wall)} s[/]  {escape('  '.join(parts))}"
+            + (f"  [dim]{escape(msg)}[/]" if msg else ""), highlight=False, soft_wrap=True)
         self.progress.advance(self.task)
 
 
@@ -87,6 +88,6 @@ def final_table(df: Any, aliases: list[str], metric_cols: list[str], console: Co
         t.add_column(c, justify="right")
     for _, row in df.iterrows():
         sub = row["substeps"]
-        t.add_row(*[fmt(row[a]) for a in aliases], styled(row["status"]), fmt(row["wall_time"]),
+        t.add_row(*[escape(fmt(row[a])) for a in aliases], styled(row["status"]), fmt(row["wall_time"]),
                   "-" if sub is None or str(sub) == "<NA>" else str(int(sub)), *[fmt(row[c]) for c in metric_cols])
     console.print(t)

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from rich.console import Console
+from rich.markup import escape
 
 from . import points
 from .config import Plan, select
@@ -76,7 +77,7 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int = 1, executor: st
                       f"{skipped} already done, {len(todo)} to run on {ex.name} ({jobs} at once, {threads}) "
                       f"-> {out}", highlight=False)
         for w in plan.warnings:
-            console.print(f"[yellow]scene warning:[/] {w}", highlight=False)
+            console.print(f"[yellow]scene warning:[/] {escape(w)}", highlight=False)
         expected = {p.key: p.expected for p in plan.points}
         metric_cols = [m.column for m in plan.experiment.metrics]
         if todo:

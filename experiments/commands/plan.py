@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from rich.markup import escape
 from rich.table import Table
 
 from ..overrides import parse_sets
@@ -31,10 +32,10 @@ def main(args: argparse.Namespace) -> int:
     paths = {ax.alias: ax.path for ax in plan.experiment.sweep}
     for d in plan.dims:
         for a in d.aliases:
-            console.print(f"  {a}: {paths.get(a, 'objects.*.sampling.seed')} [{d.units[a]}] = "
-                          f"{', '.join(fmt(v) for v in d.values[a])}", highlight=False)
+            console.print(escape(f"  {a}: {paths.get(a, 'objects.*.sampling.seed')} [{d.units[a]}] = "
+                                 f"{', '.join(fmt(v) for v in d.values[a])}"), highlight=False)
     for w in plan.warnings:
-        console.print(f"[yellow]scene warning:[/] {w}", highlight=False)
+        console.print(f"[yellow]scene warning:[/] {escape(w)}", highlight=False)
     t = Table()
     t.add_column("#", justify="right")
     for a in plan.aliases:
@@ -42,6 +43,6 @@ def main(args: argparse.Namespace) -> int:
     t.add_column("point")
     t.add_column("expect")
     for i, p in enumerate(plan.points):
-        t.add_row(str(i), *[fmt(p.values[a]) for a in plan.aliases], p.key, "diverge" if p.expected else "")
+        t.add_row(str(i), *[escape(fmt(p.values[a])) for a in plan.aliases], p.key, "diverge" if p.expected else "")
     console.print(t)
     return 0
