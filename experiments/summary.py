@@ -134,14 +134,21 @@ def table(sweep_dir: str | os.PathLike, meta: dict | None = None):
     return df
 
 
-def _coord(values: list) -> np.ndarray:
+def _is_number(v: Any) -> bool:
+    return isinstance(v, int | float | np.number) and not isinstance(v, bool | np.bool_)
+
+
+def coord_values(values: list) -> np.ndarray:
+    """Axis values as a netCDF-storable array: numbers (None -> NaN), flags as uint8 (h5netcdf rejects
+    bool), anything else as strings (lists and mappings as JSON)."""
     vals = [_scalar(v) for v in values]
-    arr = np.asarray(vals)
-    if arr.dtype == bool:
-        return arr.astype(np.uint8)  # h5netcdf rejects bool
-    if arr.dtype.kind in "US":
-        return arr.astype(object)
-    return arr
+    if all(v is None or _is_number(v) for v in vals):
+        if any(v is None for v in vals):
+            return np.array([np.nan if v is None else float(v) for v in vals])
+        return np.asarray(vals)
+    if all(isinstance(v, bool | np.bool_) for v in vals):
+        return np.asarray(vals, dtype=np.uint8)
+    return np.array([v if isinstance(v, str) else json.dumps(v) for v in vals], dtype=object)
 
 
 def dataset(sweep_dir: str | os.PathLike, meta: dict | None = None, df=None):
@@ -161,7 +168,7 @@ def dataset(sweep_dir: str | os.PathLike, meta: dict | None = None, df=None):
     coords: dict[str, Any] = {}
     for d in dims:
         for a in d["aliases"]:
-            coords[a] = xr.Variable((d["name"],), _coord(d["values"][a]),
+            coords[a] = xr.Variable((d["name"],), coord_values(d["values"][a]),
                                     attrs={"units": d["units"].get(a, "unknown"), "long_name": f"sweep axis {a}"})
     specs = meta.get("metrics", [])
     metric_cols = [c for c in df.columns if c not in (*meta["aliases"], *FIXED, *TRAILING)]

@@ -116,3 +116,12 @@ def test_registry_register_and_autoload():
             metrics.check_spec({"name": "test_only_metric", "params": {"nope": 1}})
     finally:
         metrics.REGISTRY.pop("test_only_metric")
+
+
+def test_coordinate_values_are_storable():
+    from experiments.summary import coord_values
+
+    assert np.isnan(coord_values([None, 1e-4])[0]) and coord_values([None, 1e-4])[1] == 1e-4
+    assert coord_values([True, False]).dtype == np.uint8
+    assert list(coord_values(["a", {"type": "snow"}, None])) == ["a", '{"type":"snow"}', "null"]
+    assert coord_values([1, 2]).dtype.kind == "i"
