@@ -9,10 +9,10 @@ time: {duration: 1.5, fps: 60}
 objects:
   horse:
     shape: {type: polygon, path: assets/horse.csv, scale: 0.0055}   # about 0.51 m long, 0.54 m tall
-    position: [0.5, 0.5]
+    position: [0.5, 0.31]         # hooves 4 cm above the floor
     rotation: 0
     sampling: {ppc: 4, method: jitter, seed: 0}
-    material: {type: elastic, E: 2.0e5, nu: 0.3, density: 1000}
+    material: {type: elastic, E: 1.0e6, nu: 0.3, density: 1000}
     velocity: [0.0, 0.0]
     color: "#c8884a"
 profiles:
