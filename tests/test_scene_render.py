@@ -100,3 +100,22 @@ def test_3d_preview_is_a_projected_view(tmp_path):
 def test_key_frames_spread_over_the_run():
     assert key_frames(np.linspace(0, 1, 101), 5) == [0, 25, 50, 75, 100]
     assert key_frames(np.array([0.0, 0.5]), 5) == [0, 1]
+
+
+def test_video_falls_back_to_gif_when_ffmpeg_fails(tmp_path, monkeypatch):
+    from experiments.render import VideoWriter
+
+    def broken(self):
+        raise OSError("no ffmpeg here")
+
+    monkeypatch.setattr(VideoWriter, "_open_mp4", broken)
+    w = VideoWriter(tmp_path / "clip.mp4", fps=10)
+    frame = np.zeros((32, 48, 3), np.uint8)
+    with pytest.warns(UserWarning, match="MP4 writing failed .*no ffmpeg here.*GIF"):
+        w.append(frame)
+    w.append(frame + 100)
+    path = w.close()
+    assert path == tmp_path / "clip.gif" and not (tmp_path / "clip.mp4").exists()
+    import imageio.v3 as iio
+
+    assert iio.imread(path, index=None).shape[0] == 2

@@ -4,8 +4,9 @@ name: fountain
 description: "classic fountain: one upward water jet (lab report section 4.1)"
 domain: {dim: 2, size: [1.0, 1.0], n_grid: 128}
 gravity: [0, -9.81]
-walls: {default: {type: separate, friction: 0.0}}
-time: {duration: 2.5, fps: 60, cfl: 0.4}
+# slip walls: the pool that forms may slide along them but not bounce off the floor
+walls: {default: {type: slip, friction: 0.0}, top: {type: separate}}
+time: {duration: 2.0, fps: 60, cfl: 0.4}
 numerics: {kernel: quadratic, transfer: apic, mass_model: consistent}
 emitters:
   nozzle:
@@ -13,7 +14,7 @@ emitters:
     width: 0.025
     direction: [0.0, 1.0]
     speed: 3.5               # rises about v^2 / 2g = 0.62 m
-    stop: 2.0
+    stop: 1.6
     ppc: 4
     material: {type: water, density: 1000, bulk_modulus: 2.0e5}   # sound speed 14 m/s, Mach 0.25
     color: "#3399ff"
