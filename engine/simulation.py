@@ -305,19 +305,21 @@ class Simulation:
     def diagnostics(self) -> dict:
         """Energies (J), mass (kg), momenta, max speed, and per-object centre of mass, velocity, bbox."""
         s, dim = self.solver, self.domain.dim
-        s.diagnostics()
-        d = s.diag.to_numpy().astype(np.float64)
+        buf = np.empty(s.n_diag_out, np.float64)
+        s.diagnostics(buf)
+        d = buf[:len(DI)]
         out = {k: float(d[DI[k]]) for k in ("kinetic", "gravitational", "elastic", "plastic", "mass", "max_speed")}
         out["total"] = out["kinetic"] + out["gravitational"] + out["elastic"]
         out["momentum"] = d[DI["px"]:DI["px"] + dim].copy()
         out["angular_momentum"] = d[DI["lz"]] if dim == 2 else d[DI["lx"]:DI["lz"] + 1].copy()
         out["min_J"], out["max_J"] = float(d[DI["min_J"]]), float(d[DI["max_J"]])
-        om = s.obj_mass.to_numpy().astype(np.float64)
+        per = buf[len(DI):].reshape(s.sz.n_objects, 1 + 4 * dim)
+        om = per[:, 0].copy()
         safe = np.where(om > 0, om, np.nan)[:, None]
         out["object_mass"] = om
-        out["object_com"] = s.obj_mx.to_numpy().astype(np.float64) / safe
-        out["object_velocity"] = s.obj_mv.to_numpy().astype(np.float64) / safe
-        lo, hi = s.obj_lo.to_numpy().astype(np.float64), s.obj_hi.to_numpy().astype(np.float64)
+        out["object_com"] = per[:, 1:1 + dim] / safe
+        out["object_velocity"] = per[:, 1 + dim:1 + 2 * dim] / safe
+        lo, hi = per[:, 1 + 2 * dim:1 + 3 * dim].copy(), per[:, 1 + 3 * dim:].copy()
         lo[om == 0] = np.nan
         hi[om == 0] = np.nan
         out["object_bbox_min"], out["object_bbox_max"] = lo, hi

@@ -119,12 +119,12 @@ class Solver:
         self.max_c = ti.field(float, ())
         self.max_v = ti.field(float, ())
         self.max_gradv = ti.field(float, ())
-        self.diag = ti.field(float, len(DIAG))
-        self.obj_mass = ti.field(float, sz.n_objects)
-        self.obj_mx = ti.Vector.field(dim, float, sz.n_objects)
-        self.obj_mv = ti.Vector.field(dim, float, sz.n_objects)
-        self.obj_lo = ti.Vector.field(dim, float, sz.n_objects)
-        self.obj_hi = ti.Vector.field(dim, float, sz.n_objects)
+        self.diag = ti.field(ti.f64, len(DIAG))  # sums in f64 whatever the working precision
+        self.obj_mass = ti.field(ti.f64, sz.n_objects)
+        self.obj_mx = ti.Vector.field(dim, ti.f64, sz.n_objects)
+        self.obj_mv = ti.Vector.field(dim, ti.f64, sz.n_objects)
+        self.obj_lo = ti.Vector.field(dim, ti.f64, sz.n_objects)
+        self.obj_hi = ti.Vector.field(dim, ti.f64, sz.n_objects)
         self.check = ti.field(float, len(CHECK))
         self.stress_out = ti.field(float, cap)
         # colored scatter: particles binned into slabs of SLAB_WIDTH nodes along one axis; slabs of one
@@ -358,8 +358,14 @@ class Solver:
         obj_mass, obj_mx, obj_mv, obj_lo, obj_hi = self.obj_mass, self.obj_mx, self.obj_mv, self.obj_lo, self.obj_hi
         affine_D = 0.25 if quadratic else 1.0 / 3.0
 
+        n_out = N_DIAG + n_obj * (1 + 4 * dim)
+        self.n_diag_out = n_out
+
         @ti.kernel
-        def diagnostics():
+        def diagnostics(out: ti.types.ndarray(dtype=ti.f64, ndim=1)):
+            """All reductions of one frame, summed serially in f64 (exact order, no atomic contention on the
+            per-object sums), written into `out`: the DIAG scalars, then per object its mass, m x, m v,
+            bounding-box min and max."""
             for i in range(N_DIAG):
                 diag[i] = 0.0
             diag[DI["min_J"]] = 1e30
@@ -371,8 +377,9 @@ class Solver:
                 obj_lo[o] = ti.Vector([1e30] * dim)
                 obj_hi[o] = ti.Vector([-1e30] * dim)
             dx = dxf[None]
+            ti.loop_config(serialize=True)
             for p in range(n_active[None]):
-                m = mass[p]
+                m = ti.cast(mass[p], ti.f64)
                 ke = 0.5 * m * v[p].norm_sqr()
                 if ti.static(apic):
                     ke += 0.5 * m * affine_D * dx * dx * C[p].norm_sqr()
@@ -403,6 +410,16 @@ class Solver:
                 obj_mv[o] += m * v[p]
                 ti.atomic_min(obj_lo[o], x[p])
                 ti.atomic_max(obj_hi[o], x[p])
+            for i in range(N_DIAG):
+                out[i] = diag[i]
+            for o in range(n_obj):
+                k = N_DIAG + o * (1 + 4 * dim)
+                out[k] = obj_mass[o]
+                for d in ti.static(range(dim)):
+                    out[k + 1 + d] = obj_mx[o][d]
+                    out[k + 1 + dim + d] = obj_mv[o][d]
+                    out[k + 1 + 2 * dim + d] = obj_lo[o][d]
+                    out[k + 1 + 3 * dim + d] = obj_hi[o][d]
 
         check = self.check
         outside_margin = 2.0
