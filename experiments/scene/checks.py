@@ -95,6 +95,8 @@ def _check_object(spec: SceneSpec, name: str, err) -> None:
         err(f"{where}.angular_velocity", f"needs a 3-vector (rad/s) in 3D, got {o.angular_velocity}")
     if len(err) > before:
         return
+    if o.velocity is None:  # resolved, so that sweeps can address objects.<name>.velocity[i]
+        o.velocity = [0.0] * dim
     if dim == 3 and not isinstance(o.rotation, list):
         o.rotation = [0.0, 0.0, 0.0]
     if dim == 3 and not isinstance(o.angular_velocity, list):
