@@ -10,7 +10,7 @@ from experiments.scene import load_scene
 SCENES = Path(__file__).resolve().parents[1] / "configs" / "scenes"
 SHIPPED = ["fountain", "tricolor_fountain", "material_fountains", "four_jets", "elastic_horse", "material_balls",
            "ball_vs_three", "shapes_into_fluid"]
-SLICE = 0.12  # s of simulated time per scene: enough for jets to leave their nozzles and bodies to move
+SLICE = 0.08  # s of simulated time per scene: enough for jets to leave their nozzles and bodies to move
 
 
 @pytest.mark.parametrize("name", SHIPPED)

@@ -6,7 +6,7 @@ description: "four water jets hit an elastic block from four sides (lab report s
 domain: {dim: 2, size: [1.0, 1.0], n_grid: 128}
 gravity: [0, 0]
 walls: {default: {type: separate}}
-time: {duration: 1.5, fps: 60}
+time: {duration: 1.0, fps: 60}
 objects:
   block:
     shape: {type: box, size: [0.2, 0.2]}
@@ -14,10 +14,10 @@ objects:
     material: {type: elastic, E: 2.0e5, nu: 0.3, density: 1000}
     color: "#ff8800"
 emitters:
-  from_left:   {position: [0.04, 0.5], width: 0.04, direction: [1, 0], speed: 3.5, stop: 0.8, material: {type: water}, color: "#3399ff"}
-  from_right:  {position: [0.96, 0.5], width: 0.04, direction: [-1, 0], speed: 3.5, stop: 0.8, material: {type: water}, color: "#33bbee"}
-  from_bottom: {position: [0.5, 0.04], width: 0.04, direction: [0, 1], speed: 3.5, stop: 0.8, material: {type: water}, color: "#5577ff"}
-  from_top:    {position: [0.5, 0.96], width: 0.04, direction: [0, -1], speed: 3.5, stop: 0.8, material: {type: water}, color: "#77ccff"}
+  from_left:   {position: [0.04, 0.5], width: 0.04, direction: [1, 0], speed: 3.5, stop: 0.5, material: {type: water}, color: "#3399ff"}
+  from_right:  {position: [0.96, 0.5], width: 0.04, direction: [-1, 0], speed: 3.5, stop: 0.5, material: {type: water}, color: "#33bbee"}
+  from_bottom: {position: [0.5, 0.04], width: 0.04, direction: [0, 1], speed: 3.5, stop: 0.5, material: {type: water}, color: "#5577ff"}
+  from_top:    {position: [0.5, 0.96], width: 0.04, direction: [0, -1], speed: 3.5, stop: 0.5, material: {type: water}, color: "#77ccff"}
 profiles:
   quick:
     domain: {n_grid: 48}
