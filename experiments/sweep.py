@@ -75,7 +75,7 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int = 1, executor: st
         threads = f"{ex.threads} Taichi thread(s) each" if ex.threads else "threads set per worker"
         console.print(f"[bold]{plan.name}[/]: {len(plan.points)} points, {len(selected)} selected, "
                       f"{skipped} already done, {len(todo)} to run on {ex.name} ({jobs} at once, {threads}) "
-                      f"-> {out}", highlight=False)
+                      f"-> {out}", highlight=False, soft_wrap=True)
         for w in plan.warnings:
             console.print(f"[yellow]scene warning:[/] {escape(w)}", highlight=False)
         expected = {p.key: p.expected for p in plan.points}

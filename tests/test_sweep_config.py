@@ -142,11 +142,12 @@ def test_unknown_profile_and_scene_errors(tmp_path, capsys):
     assert "profiles.quick.sweeep" in capsys.readouterr().err
 
 
-def test_cli_exit_code_and_plan_output(tmp_path):
+def test_cli_exit_code_and_plan_output(tmp_path, capsys):
     f = write(tmp_path, exp(metrics=[{"name": "nope"}]))
     r = sweep("run", f, cwd=tmp_path)
     assert r.returncode == 2 and "unknown metric 'nope'" in r.stderr and "Traceback" not in r.stderr
     assert not (tmp_path / "results").exists()  # nothing half-written
-    r = sweep("plan", write(tmp_path, exp(repeats=2)), cwd=tmp_path)
-    assert r.returncode == 0, r.stderr
-    assert "4 points" in r.stdout and "seed" in r.stdout
+
+    assert main(["plan", str(write(tmp_path, exp(repeats=2)))]) == 0
+    out = capsys.readouterr().out
+    assert "4 points" in out and "seed" in out

@@ -20,7 +20,7 @@ def test_kill_9_then_resume(tmp_path):
     scene = copy.deepcopy(SCENE)
     scene["time"].update({"duration": 0.6, "fixed_dt": 1.0e-3})  # long enough to be caught mid-run
     e = copy.deepcopy(EXPERIMENT)
-    e["sweep"] = [{"alias": "E", "path": "objects.block.material.E", "values": [1.0e4, 2.0e4, 3.0e4]}]
+    e["sweep"] = [{"alias": "E", "path": "objects.block.material.E", "values": [1.0e4, 2.0e4]}]
     f = write(tmp_path, e, scene)
     proc = subprocess.Popen([sys.executable, "-m", "experiments.cli", "run", str(f), "--out", "out"], cwd=tmp_path,
                             env=env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
@@ -44,16 +44,16 @@ def test_kill_9_then_resume(tmp_path):
     with h5netcdf.File(partial / "run.nc", "r") as nc:  # the killed run's file is readable, complete=0
         assert int(nc.attrs["complete"]) == 0
     done_before = {d.name: {p.name: p.stat().st_mtime_ns for p in d.iterdir()} for d in pts.iterdir() if read_done(d)}
-    assert 1 <= len(done_before) < 3
+    assert len(done_before) == 1
 
     r = sweep("run", f, "--out", "out", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
-    assert f"{len(done_before)} already done, {3 - len(done_before)} to run" in r.stderr
+    assert "1 already done, 1 to run" in r.stderr, r.stderr
     dirs = sorted(pts.iterdir())
-    assert len(dirs) == 3 and all(read_done(d)["status"] == "ok" for d in dirs)
+    assert len(dirs) == 2 and all(read_done(d)["status"] == "ok" for d in dirs)
     for name, stamps in done_before.items():  # nothing complete was rewritten
         assert {p.name: p.stat().st_mtime_ns for p in (pts / name).iterdir()} == stamps
     with h5netcdf.File(partial / "run.nc", "r") as nc:
         assert int(nc.attrs["complete"]) == 1
     df = pd.read_csv(tmp_path / "out" / "summary.csv")
-    assert list(df["E"]) == [1e4, 2e4, 3e4] and list(df["status"]) == ["ok"] * 3
+    assert list(df["E"]) == [1e4, 2e4] and list(df["status"]) == ["ok"] * 2

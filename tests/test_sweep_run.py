@@ -14,6 +14,7 @@ from sweep_helpers import EXPERIMENT, sweep, write
 
 from experiments import open_run, open_sweep
 from experiments.api import list_points
+from experiments.cli import main
 from experiments.errors import ConfigError
 
 
@@ -83,22 +84,35 @@ def test_open_sweep_and_list_points(done_sweep):
     assert open_run(out, E=1000.0000001).attrs["complete"] == 1  # nearest within rtol
 
 
-def test_rerun_skips_done_points(done_sweep):
+def test_rerun_skips_done_points(done_sweep, capsys, monkeypatch):
     tmp, f, _ = done_sweep
     out = tmp / "results" / "tiny-sweep"
     stamps = {p: p.stat().st_mtime_ns for p in out.glob("points/*/*") if p.is_file()}
-    r = sweep("run", f, "--jobs", "2", cwd=tmp)
-    assert r.returncode == 0, r.stderr
-    assert "2 already done, 0 to run" in r.stderr
+    monkeypatch.chdir(tmp)
+    assert main(["run", str(f), "--jobs", "2"]) == 0  # in-process: nothing to run, so Taichi never starts
+    err = capsys.readouterr().err
+    assert "2 already done, 0 to run" in err, err
     assert stamps == {p: p.stat().st_mtime_ns for p in out.glob("points/*/*") if p.is_file()}
-    r = sweep("status", out, cwd=tmp)
-    assert r.returncode == 0 and "ok 2" in r.stdout
-    r = sweep("collect", out, cwd=tmp)
-    assert r.returncode == 0 and r.stdout.startswith("E,status,wall_time")
-    r = sweep("collect", out, "--format", "parquet", "--output", tmp / "m.parquet", cwd=tmp)
-    assert r.returncode == 0 and len(pd.read_parquet(tmp / "m.parquet")) == 2
-    r = sweep("collect", out, "--format", "netcdf", "--output", tmp / "m.nc", cwd=tmp)
-    assert r.returncode == 0 and xr.open_dataset(tmp / "m.nc", engine="h5netcdf")["max_speed"].shape == (2,)
+    assert main(["status", str(out)]) == 0
+    assert "ok 2" in capsys.readouterr().out
+    assert main(["collect", str(out)]) == 0
+    assert capsys.readouterr().out.startswith("E,status,wall_time")
+    assert main(["collect", str(out), "--format", "parquet", "--output", str(tmp / "m.parquet")]) == 0
+    assert len(pd.read_parquet(tmp / "m.parquet")) == 2
+    assert main(["collect", str(out), "--format", "netcdf", "--output", str(tmp / "m.nc")]) == 0
+    assert xr.open_dataset(tmp / "m.nc", engine="h5netcdf")["max_speed"].shape == (2,)
+
+
+def test_dask_executor_matches_local(done_sweep):
+    """--executor dask (a LocalCluster of 2 workers) gives the local run's summary, wall times aside."""
+    pytest.importorskip("distributed")
+    tmp, f, _ = done_sweep
+    r = sweep("run", f, "--jobs", "2", "--out", "dask", "--executor", "dask", cwd=tmp)
+    assert r.returncode == 0, r.stderr
+    a = pd.read_csv(tmp / "results" / "tiny-sweep" / "summary.csv").drop(columns=["wall_time"])
+    b = pd.read_csv(tmp / "dask" / "summary.csv").drop(columns=["wall_time"])
+    pd.testing.assert_frame_equal(a, b)  # same points, statuses, bit-identical metrics (1 thread each)
+    assert sorted(p.name for p in (tmp / "dask" / "points").iterdir()) == sorted(a["point"])
 
 
 def test_diverging_point_is_isolated(tmp_path):
