@@ -61,7 +61,7 @@ class SweepProgress:
     def started(self, job: Any) -> None:
         pass
 
-    def finished(self, job: Any, done: dict, status: str) -> None:
+    def finished(self, job: Any, done: dict, status: str, expected: bool = False) -> None:
         try:
             m = read_json(job.dir / points.METRICS).get("metrics") or {}
         except (OSError, json.JSONDecodeError):
@@ -70,6 +70,8 @@ class SweepProgress:
         msg = ""
         if status in BAD or status == EXPECTED:
             msg = (done.get("message") or "").splitlines()[0][:160] if done.get("message") else ""
+        elif expected:
+            msg = "divergence was expected but did not happen"
         wall = done.get("wall_time")
         self.progress.console.print(
             f"{styled(status)}  {escape(job.label)}  [dim]{fmt(wall)} s[/]  {escape('  '.join(parts))}"

@@ -83,7 +83,8 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int = 1, executor: st
         if todo:
             with SweepProgress(len(todo), metric_cols, console) as prog:
                 ex.run(todo, prog.started,
-                       lambda job, done: prog.finished(job, done, final_status(done, expected[job.key])))
+                       lambda job, done: prog.finished(job, done, final_status(done, expected[job.key]),
+                                                       expected[job.key]))
         write_summary(out, meta)
         df = table(out, load_meta(out))
         keys = {p.key for p in selected}
