@@ -19,11 +19,11 @@ import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from . import metrics as metric_registry
 from .errors import ConfigError, ConfigErrors
@@ -137,8 +137,18 @@ class MetricSpec(Strict):
 
 
 class RecordSpec(Strict):
-    fields: list[Literal["position", "velocity"]] = Field(default_factory=lambda: ["position", "velocity"])
+    fields: list[str] = Field(default_factory=lambda: ["position", "velocity"])
     every: int = Field(1, ge=1)
+
+    @field_validator("fields")
+    @classmethod
+    def _known(cls, v: list[str]) -> list[str]:
+        from .storage import PARTICLE_FIELDS
+
+        bad = [f for f in v if f not in PARTICLE_FIELDS]
+        if bad:
+            raise ValueError(f"unknown particle field(s) {bad}; choose from {', '.join(PARTICLE_FIELDS)}")
+        return v
 
 
 class Experiment(Strict):
@@ -460,8 +470,8 @@ def load_experiment(source: str | Path | Mapping, *, profile: str | None = None,
 
 # ---------------------------------------------------------------------- scene and expansion
 def _scene_source(exp: Experiment, file: str | None) -> tuple[Any, str | None]:
-    if isinstance(exp.scene, dict):
-        return exp.scene, file
+    if isinstance(exp.scene, dict):  # relative assets are read from the experiment file's folder
+        return exp.scene, str(Path(file).resolve()) if file else None
     base = Path(file).resolve().parent if file else Path.cwd()
     p = Path(exp.scene).expanduser()
     p = p if p.is_absolute() else base / p

@@ -115,6 +115,8 @@ BAD = [
     ({"sweep": [{"alias": "E", "path": E, "valuez": [1]}]}, "sweep.E", "unknown key 'valuez'"),
     ({"expect_diverged": [{"G": 1}]}, "expect_diverged[0].G", "unknown alias"),
     ({"scene": "missing.yaml"}, "scene", "scene file not found"),
+    ({"record": {"fields": ["stress"]}}, "record.fields", "unknown particle field"),
+    ({"repeats": 0}, "repeats", "greater than or equal to 1"),
 ]
 
 
