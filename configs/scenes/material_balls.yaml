@@ -9,27 +9,27 @@ time: {duration: 1.2, fps: 60}
 objects:
   elastic:
     shape: {type: disk, radius: 0.1}
-    position: [0.2, 0.3]
+    position: [0.25, 0.3]
     material: {type: elastic, E: 1.0e5, nu: 0.3, density: 1000}
-    velocity: [2.0, 0.5]
+    velocity: [1.5, 0.5]
     color: "#ff8800"
   snow:
     shape: {type: disk, radius: 0.1}
-    position: [0.8, 0.3]
+    position: [0.75, 0.3]
     material: {type: snow}
-    velocity: [-2.0, 0.5]
+    velocity: [-1.5, 0.5]
     color: "#eef2ff"
   water:
     shape: {type: disk, radius: 0.1}
-    position: [0.2, 0.72]
+    position: [0.25, 0.72]
     material: {type: water}
-    velocity: [2.0, 0.0]
+    velocity: [1.5, 0.0]
     color: "#3399ff"
   sand:
     shape: {type: disk, radius: 0.1}
-    position: [0.8, 0.72]
+    position: [0.75, 0.72]
     material: {type: sand}
-    velocity: [-2.0, 0.0]
+    velocity: [-1.5, 0.0]
     color: "#d9b26f"
 profiles:
   quick:
