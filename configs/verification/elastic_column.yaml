@@ -1,0 +1,31 @@
+# Elastic column under its own weight (cb-geo mpm-benchmarks "hydrostatic_column"; references.md s. 6):
+# H = 0.5 m between slip side walls on a slip floor (uniaxial strain), gravity switched on at t = 0.
+# Static answer: top settlement rho g H^2 / (2 M) = 9.11 mm with M = lambda + 2 mu = 1.346e5 Pa, and
+# sigma_yy = -rho g (H - y). The undamped column oscillates about it with period 4 H / c_p = 0.172 s;
+# the metric averages over two whole periods (0.345 s).
+name: verification-elastic_column
+description: "elastic column: self-weight settlement and stress profile against uniaxial-strain statics"
+scene:
+  name: elastic_column
+  domain: {dim: 2, size: [0.25, 0.75], n_grid: 16}
+  gravity: [0.0, -9.81]
+  walls: {default: {type: slip}, top: {type: separate}}
+  time: {duration: 0.36, fps: 400, cfl: 0.4}
+  objects:
+    column:
+      shape: {type: box, size: [0.25, 0.5]}
+      position: [0.125, 0.25]
+      sampling: {ppc: 4, seed: 1}
+      material: {type: elastic, E: 1.0e5, nu: 0.3, density: 1000}
+sweep:
+  - {alias: n_grid, path: domain.n_grid, values: [8, 16, 32, 64]}
+  - {alias: ppc, path: objects.column.sampling.ppc, values: [4, 9]}
+metrics:
+  - {name: elastic_column, as: col}
+record: {fields: [position], every: 1}
+profiles:
+  full: {}
+  quick:
+    sweep:
+      n_grid: {values: [8, 16]}
+      ppc: {values: [4]}
