@@ -39,6 +39,9 @@ def list_points(sweep_dir: str | os.PathLike):
     return df
 
 
+_MISSING = object()  # 'no match' (None is a valid axis value: e.g. fixed_dt null)
+
+
 def _close(a: Any, b: Any, rtol: float) -> bool:
     if isinstance(a, bool) or isinstance(b, bool):
         return a == b
@@ -61,10 +64,10 @@ def find_point(sweep_dir: str | os.PathLike, rtol: float = 1e-6, **alias_values:
         if isinstance(want, int | float) and not isinstance(want, bool) and all(
                 isinstance(h, int | float) for h in have):
             nearest = min(have, key=lambda h: abs(float(h) - float(want)))
-            match = nearest if _close(nearest, want, rtol) else None
+            match = nearest if _close(nearest, want, rtol) else _MISSING
         else:
-            match = next((h for h in have if _close(h, want, rtol)), None)
-        if match is None:
+            match = next((h for h in have if _close(h, want, rtol)), _MISSING)
+        if match is _MISSING:
             raise ConfigError(f"no point with {a}={want!r}; available: {', '.join(map(repr, have))}",
                               where=str(sweep_dir))
         cands = [p for p in cands if p["values"][a] == match]

@@ -37,7 +37,10 @@ def test_kill_9_then_resume(tmp_path):
                 break
             time.sleep(0.02)
     finally:
-        os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its worker, mid-point
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its worker, mid-point
+        except ProcessLookupError:  # it already ended: the assertion below says why
+            pass
         proc.wait()
     assert partial is not None, f"never caught a point mid-run: {proc.stderr.read().decode()[-2000:]}"
     assert not (partial / "DONE").exists()
