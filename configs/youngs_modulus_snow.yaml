@@ -19,7 +19,7 @@ sweep:
     values: [null, 1.0e-4]
     units: s
 expect_diverged:
-  - {dt: 1.0e-4}
+  - {dt: {ne: null}}     # every fixed-step point may diverge
 metrics:
   - {name: fragments, params: {object: block}}
   - {name: max_speed}
@@ -34,4 +34,5 @@ profiles:
     scene_sets: {time.fps: 500}
     sweep:
       E: {values: [1.0e4, 1.0e5, 1.0e6, 1.0e7]}
+      dt: {values: [null, 4.0e-4]}   # the coarse quick grid (dx = 12.5 mm) needs a larger step to break CFL
     record: {every: 10}

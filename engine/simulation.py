@@ -87,6 +87,7 @@ class Simulation:
         capacity = n0 + sum(self._emit_caps)
         grid = tuple(c + 2 * domain.padding + 2 for c in domain.cells)
         n_obj = len(self.objects) + len(self.emitters)
+        self.grid_shape, self.n_objects = grid, n_obj
         self.solver = get_solver(self.structure, Sizes(capacity=capacity, grid=grid, n_objects=n_obj))
         self.capacity, self.n_initial = capacity, n0
         self._upload()
@@ -143,6 +144,8 @@ class Simulation:
             params[len(self.objects) + k] = e.material.row()
         s.obj_param.from_numpy(params.astype(fdt))
         s.load(xs, vs, ms, vols, objs, kinds, n0)
+        s.grid_n[None] = list(self.grid_shape)
+        s.n_obj[None] = self.n_objects
         codes, mus = self.walls.table(dim)
         s.wall_type.from_numpy(np.asarray(codes, np.int32))
         s.wall_mu.from_numpy(np.asarray(mus, fdt))
@@ -213,7 +216,7 @@ class Simulation:
         x = s.x.to_numpy()[:n].astype(np.float64)
         shift = 0.5 if self.numerics.kernel == "quadratic" else 1.0
         base = np.floor((x + self.domain.padding * self.domain.dx) / self.domain.dx - shift)
-        hi = np.asarray(s.sz.grid) - self.numerics.stencil
+        hi = np.asarray(self.grid_shape) - self.numerics.stencil
         base = np.clip(np.nan_to_num(base, nan=0.0), 0, hi).astype(np.int64)
         axis = int(np.argmax(np.ptp(x, axis=0))) if n else 0
         slab = base[:, axis] // SLAB_WIDTH
@@ -313,7 +316,7 @@ class Simulation:
         out["momentum"] = d[DI["px"]:DI["px"] + dim].copy()
         out["angular_momentum"] = d[DI["lz"]] if dim == 2 else d[DI["lx"]:DI["lz"] + 1].copy()
         out["min_J"], out["max_J"] = float(d[DI["min_J"]]), float(d[DI["max_J"]])
-        per = buf[len(DI):].reshape(s.sz.n_objects, 1 + 4 * dim)
+        per = buf[len(DI):].reshape(s.sz.n_objects, 1 + 4 * dim)[:self.n_objects]
         om = per[:, 0].copy()
         safe = np.where(om > 0, om, np.nan)[:, None]
         out["object_mass"] = om
@@ -334,14 +337,14 @@ class Simulation:
         for name in names:
             if name == "stress":
                 s.particle_stress()
-                a = s.stress_out.to_numpy().astype(np.float64)
+                a = s.stress_out.to_numpy()[:self.capacity].astype(np.float64)
                 a[n:] = np.nan
                 out[name] = a
                 continue
             f = getattr(s, {"x": "x", "v": "v", "F": "F", "C": "C", "J": "J", "Jp": "Jp"}[name])
             if f is None:
                 continue
-            a = f.to_numpy().astype(np.float64)
+            a = f.to_numpy()[:self.capacity].astype(np.float64)
             a[n:] = np.nan
             out[name] = a
         return out
@@ -349,12 +352,13 @@ class Simulation:
     def static_particle_data(self) -> dict[str, np.ndarray]:
         """Per-particle material kind, object id, mass (kg), volume and birth time (s; NaN if unborn)."""
         s, n = self.solver, self.n_active
-        birth = s.birth.to_numpy().astype(np.float64)
+        cap = self.capacity
+        birth = s.birth.to_numpy()[:cap].astype(np.float64)
         birth[n:] = np.nan
-        mass = s.mass.to_numpy().astype(np.float64)
+        mass = s.mass.to_numpy()[:cap].astype(np.float64)
         mass[n:] = np.nan
-        return {"kind": s.kind.to_numpy(), "object": s.obj.to_numpy(), "mass": mass,
-                "volume": s.vol.to_numpy().astype(np.float64), "birth": birth}
+        return {"kind": s.kind.to_numpy()[:cap], "object": s.obj.to_numpy()[:cap], "mass": mass,
+                "volume": s.vol.to_numpy()[:cap].astype(np.float64), "birth": birth}
 
     @property
     def object_names(self) -> list[str]:

@@ -8,6 +8,7 @@ fields and the compiled kernels and compiles nothing new. Parameter values live 
 
 
 
+import math
 from dataclasses import dataclass
 
 import taichi as ti
@@ -76,7 +77,25 @@ class Sizes:
 _CACHE: dict = {}
 
 
+def bucket(n: int, floor: int, step: int = 8) -> int:
+    """n rounded up to the next of floor, floor * 2^(1/4), ... (each a multiple of `step`).
+
+    Kernels are compiled for the bucketed sizes and loop over the real ones, so scenes whose sizes fall in
+    one bucket share compiled kernels, in this process and through Taichi's on-disk cache."""
+    v = floor
+    while v < n:
+        v = int(math.ceil(v * 2**0.25 / step) * step)
+    return v
+
+
+def bucketed(sz: Sizes) -> Sizes:
+    return Sizes(capacity=bucket(sz.capacity, 1024), grid=tuple(bucket(g, 16) for g in sz.grid),
+                 n_objects=bucket(sz.n_objects, 4, step=4))
+
+
 def get_solver(structure: Structure, sizes: Sizes) -> "Solver":
+    """The cached solver for this structure whose bucketed sizes hold `sizes`."""
+    sizes = bucketed(sizes)
     key = (structure, sizes)
     if key not in _CACHE:
         _CACHE[key] = Solver(structure, sizes)
@@ -106,6 +125,8 @@ class Solver:
         self.grid_v = ti.Vector.field(dim, float, sz.grid)
         self.grid_m = ti.field(float, sz.grid)
         self.grid_v0 = ti.Vector.field(dim, float, sz.grid) if st.transfer == "flip" else None
+        self.grid_n = ti.Vector.field(dim, ti.i32, ())  # real node counts (<= the compiled sz.grid)
+        self.n_obj = ti.field(ti.i32, ())  # real number of objects (<= sz.n_objects)
         self.wall_type = ti.field(ti.i32, 2 * dim)
         self.wall_mu = ti.field(float, 2 * dim)
         self.gravity = ti.Vector.field(dim, float, ())
@@ -153,8 +174,24 @@ class Solver:
         max_c, max_v, max_gradv = self.max_c, self.max_v, self.max_gradv
         colored = st.scatter == "colored"
         order, slab_start, n_binned, n_slabs = self.order, self.slab_start, self.n_binned, self.n_slabs
-        grid_hi = ti.Vector([n - S for n in self.sz.grid])
-        n_nodes = ti.Vector(list(self.sz.grid))
+        grid_n = self.grid_n
+
+        @ti.func
+        def n_grid_nodes():
+            total = 1
+            for d in ti.static(range(dim)):
+                total *= grid_n[None][d]
+            return total
+
+        @ti.func
+        def node_of(k):
+            """Grid index of the k-th node of the real grid (row-major; the last axis fastest)."""
+            idx = ti.Vector.zero(ti.i32, dim)
+            rest = k
+            for d in ti.static(range(dim - 1, -1, -1)):
+                idx[d] = rest % grid_n[None][d]
+                rest = rest // grid_n[None][d]
+            return idx
 
         shift = 0.5 if quadratic else 1.0
 
@@ -175,7 +212,7 @@ class Solver:
         def stencil_of(p):
             Xp = (x[p] - origin[None]) / dxf[None]
             base = ti.cast(ti.floor(Xp - shift), ti.i32)
-            base = ti.max(ti.min(base, grid_hi), 0)  # never index outside the grid
+            base = ti.max(ti.min(base, grid_n[None] - S), 0)  # never index outside the grid
             fx = Xp - ti.cast(base, float)
             return base, fx, weights(fx)
 
@@ -247,7 +284,8 @@ class Solver:
 
         @ti.kernel
         def substep(dt: float) -> ti.types.vector(3, float):
-            for I_ in ti.grouped(grid_m):
+            for k in range(n_grid_nodes()):
+                I_ = node_of(k)
                 grid_v[I_] = ti.zero(grid_v[I_])
                 grid_m[I_] = 0.0
             dx = dxf[None]
@@ -262,7 +300,8 @@ class Solver:
                             p2g_particle(order[j], dt, dx, D_inv, False)
             for p in range(n_binned[None], n_active[None]):  # not yet binned (or GPU): atomic adds
                 p2g_particle(p, dt, dx, D_inv, True)
-            for I_ in ti.grouped(grid_m):  # grid update and walls
+            for k in range(n_grid_nodes()):  # grid update and walls
+                I_ = node_of(k)
                 if grid_m[I_] > 0:
                     gv = grid_v[I_] / grid_m[I_]
                     if ti.static(flip):
@@ -273,7 +312,7 @@ class Solver:
                         # node pad is x = 0 and node pad + cells is x = size. Nodes beyond are wall nodes; a
                         # sticky or slip wall also holds the node on the wall itself, so that the particle layer
                         # touching it cannot lift off, while a separating wall lets the body leave freely
-                        lo_node, hi_node = pad[None], n_nodes[d] - 2 - pad[None]
+                        lo_node, hi_node = pad[None], grid_n[None][d] - 2 - pad[None]
                         if I_[d] < lo_node or (I_[d] == lo_node and wall_type[2 * d] != 2):
                             side = 2 * d
                         elif I_[d] > hi_node or (I_[d] == hi_node and wall_type[2 * d + 1] != 2):
@@ -354,7 +393,7 @@ class Solver:
                     j = J[p]
             return j
 
-        diag, n_obj = self.diag, self.sz.n_objects
+        diag, n_obj, n_obj_f = self.diag, self.sz.n_objects, self.n_obj
         obj_mass, obj_mx, obj_mv, obj_lo, obj_hi = self.obj_mass, self.obj_mx, self.obj_mv, self.obj_lo, self.obj_hi
         affine_D = 0.25 if quadratic else 1.0 / 3.0
 
@@ -370,7 +409,7 @@ class Solver:
                 diag[i] = 0.0
             diag[DI["min_J"]] = 1e30
             diag[DI["max_J"]] = -1e30
-            for o in range(n_obj):
+            for o in range(n_obj_f[None]):
                 obj_mass[o] = 0.0
                 obj_mx[o] = ti.zero(obj_mx[o])
                 obj_mv[o] = ti.zero(obj_mv[o])
@@ -412,7 +451,7 @@ class Solver:
                 ti.atomic_max(obj_hi[o], x[p])
             for i in range(N_DIAG):
                 out[i] = diag[i]
-            for o in range(n_obj):
+            for o in range(n_obj_f[None]):
                 k = N_DIAG + o * (1 + 4 * dim)
                 out[k] = obj_mass[o]
                 for d in ti.static(range(dim)):
