@@ -139,7 +139,7 @@ for i, E in enumerate(picks):
     sp.draw_particles(axes[0, i], run, -1, f"snow, E = {E:.3g} Pa, end")
 sp.export(fig, "snow_snapshots")"""),
         md("## Conclusion"),
-        code("""lines = [f"Contact duration against E (stiff, unflattened points): slope {slope:.2f}, the law says -0.50."]
+        code("""lines = [f"Contact duration against E (stiff, unflattened points): slope {slope:.2f}, law -0.50."]
 soft = ds.E.values[ok & (ds.max_compression.values < 0.5)]
 if (~ok).any():
     lines.append(f"E <= {ds.E.values[~ok].max():.3g} Pa: the block collapses on impact (J < 0.05): squashed flat.")
