@@ -20,6 +20,7 @@ import json
 import math
 import os
 import tempfile
+import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,6 +40,8 @@ STR = h5py.string_dtype()
 COMPRESS = {"compression": "gzip", "compression_opts": 4, "shuffle": True}
 
 # record field name -> (engine particle array, units, long_name)
+FLUSH_FRAMES = 200  # diagnostics rows buffered before a write
+FLUSH_SECONDS = 2.0  # ... or this much wall time
 PARTICLE_FIELDS: dict[str, tuple[str, str, str]] = {
     "position": ("x", "m", "particle position"),
     "velocity": ("v", "m/s", "particle velocity"),
@@ -102,6 +105,8 @@ class RunWriter:
         self.sim = sim
         self.dim = int(sim.domain.dim)
         self.n_frames = 0
+        self._rows: list[dict] = []  # diagnostics not yet written
+        self._last_flush = time.monotonic()
         self.n_snapshots = 0
         self.closed = False
         single = getattr(getattr(sim, "numerics", None), "precision", "f32") != "f64"
@@ -246,41 +251,48 @@ class RunWriter:
     # ------------------------------------------------------------------ frames
     def append(self, frame: Any, sim: Any | None = None, *, snapshot: bool | None = None) -> None:
         """Append one frame of diagnostics; also a particle snapshot every `record.every` frames (or if
-        `snapshot` is True)."""
+        `snapshot` is True). Diagnostics are buffered and written in blocks (at a snapshot, every
+        FLUSH_FRAMES frames or FLUSH_SECONDS of wall time, and at the end), so a killed run loses at most
+        that much of its tail and the file stays readable."""
         sim = sim or self.sim
-        f, i, d, s = self.f, self.n_frames, frame.diagnostics, frame.stats
-        f.resize_dimension("frame", i + 1)
-        v = f.variables
-        v["time"][i] = float(frame.time)
-        v["kinetic_energy"][i] = d["kinetic"]
-        v["gravitational_energy"][i] = d["gravitational"]
-        v["elastic_energy"][i] = d["elastic"]
-        v["plastic_work"][i] = d["plastic"]
-        v["total_energy"][i] = d["total"]
-        v["total_mass"][i] = d["mass"]
-        v["momentum"][i, :] = np.asarray(d["momentum"], dtype=np.float64)
-        if self.dim == 2:
-            v["angular_momentum"][i] = float(np.asarray(d["angular_momentum"]).reshape(-1)[-1])
-        else:
-            v["angular_momentum"][i, :] = np.asarray(d["angular_momentum"], dtype=np.float64)
-        v["max_speed"][i] = d["max_speed"]
-        v["dt_min"][i] = s.dt_min if s.substeps and math.isfinite(s.dt_min) else np.nan
-        v["dt_max"][i] = s.dt_max if s.substeps else np.nan
-        v["substeps"][i] = int(s.substeps)
-        v["cfl_wave"][i] = s.cfl_wave
-        v["cfl_advective"][i] = s.cfl_advective
+        d, s = frame.diagnostics, frame.stats
         n_obj = len(sim.object_names)
-        if n_obj:
-            v["com"][i] = np.asarray(d["object_com"], dtype=np.float64).reshape(n_obj, self.dim)
-            v["com_velocity"][i] = np.asarray(d["object_velocity"], dtype=np.float64).reshape(n_obj, self.dim)
-            v["bbox_min"][i] = np.asarray(d["object_bbox_min"], dtype=np.float64).reshape(n_obj, self.dim)
-            v["bbox_max"][i] = np.asarray(d["object_bbox_max"], dtype=np.float64).reshape(n_obj, self.dim)
-        self.n_frames += 1
+        self._rows.append({
+            "time": float(frame.time), "kinetic_energy": d["kinetic"], "gravitational_energy": d["gravitational"],
+            "elastic_energy": d["elastic"], "plastic_work": d["plastic"], "total_energy": d["total"],
+            "total_mass": d["mass"], "momentum": np.asarray(d["momentum"], dtype=np.float64),
+            "angular_momentum": (float(np.asarray(d["angular_momentum"]).reshape(-1)[-1]) if self.dim == 2
+                                 else np.asarray(d["angular_momentum"], dtype=np.float64)),
+            "max_speed": d["max_speed"],
+            "dt_min": s.dt_min if s.substeps and math.isfinite(s.dt_min) else np.nan,
+            "dt_max": s.dt_max if s.substeps else np.nan, "substeps": int(s.substeps),
+            "cfl_wave": s.cfl_wave, "cfl_advective": s.cfl_advective,
+            **({"com": d["object_com"], "com_velocity": d["object_velocity"], "bbox_min": d["object_bbox_min"],
+                "bbox_max": d["object_bbox_max"]} if n_obj else {}),
+        })
         if snapshot is None:
             snapshot = frame.index % self.record.every == 0
         if snapshot and self.record.fields:
+            self._flush_frames()
             self._snapshot(frame, sim)
-        self._sync()
+            self._sync()
+        elif len(self._rows) >= FLUSH_FRAMES or time.monotonic() - self._last_flush > FLUSH_SECONDS:
+            self._flush_frames()
+            self._sync()
+
+    def _flush_frames(self) -> None:
+        """Write the buffered diagnostics rows as one block along `frame`."""
+        rows, self._rows = self._rows, []
+        self._last_flush = time.monotonic()
+        if not rows:
+            return
+        i0, n = self.n_frames, len(rows)
+        self.f.resize_dimension("frame", i0 + n)
+        v = self.f.variables
+        for key in rows[0]:
+            block = np.stack([np.asarray(r[key], dtype=np.float64) for r in rows])
+            v[key][i0:i0 + n] = block.reshape((n, *v[key].shape[1:]))
+        self.n_frames += n
 
     def _snapshot(self, frame: Any, sim: Any) -> None:
         f, j = self.f, self.n_snapshots
@@ -301,6 +313,7 @@ class RunWriter:
         if self.closed:
             return
         try:
+            self._flush_frames()
             if self.sim.emitters:
                 self._write_static()
             self.f.attrs["status"] = status
@@ -321,6 +334,7 @@ class RunWriter:
     def __exit__(self, exc_type, exc, tb) -> None:
         if not self.closed:  # left without finish(): keep the file readable, complete stays 0
             try:
+                self._flush_frames()
                 self.f.attrs["status"] = "interrupted" if exc_type is KeyboardInterrupt else "failed"
             finally:
                 self.close()
