@@ -3,6 +3,12 @@
 It never reads configuration files or writes results; the experiments layer does that.
 """
 
+import contextlib as _contextlib
+import io as _io
+
+with _contextlib.redirect_stdout(_io.StringIO()):  # keep Taichi's import banner out of command output
+    import taichi as _taichi  # noqa: F401
+
 from .errors import SimulationDiverged
 from .materials import Elastic, Kind, Material, Sand, Snow, Water, lame, make_material
 from .particles import Emitter, ParticleSet
