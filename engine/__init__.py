@@ -3,11 +3,9 @@
 It never reads configuration files or writes results; the experiments layer does that.
 """
 
-import contextlib as _contextlib
-import io as _io
+import os as _os
 
-with _contextlib.redirect_stdout(_io.StringIO()):  # keep Taichi's import banner out of command output
-    import taichi as _taichi  # noqa: F401
+_os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")  # keep Taichi's banner out of command output
 
 from .errors import SimulationDiverged
 from .materials import Elastic, Kind, Material, Sand, Snow, Water, lame, make_material
