@@ -3,7 +3,7 @@
 # 0.2 m / 100 m/s ~ 4 ms at E = 1e7 Pa, so diagnostics are stored at 4000 frames per second.
 name: block_drop
 description: "elastic block dropped on a separate floor (lab report 4.2.1): E against bounce"
-domain: {dim: 2, size: [0.6, 0.8], n_grid: 96}
+domain: {dim: 2, size: [0.6, 0.8], n_grid: 120}
 gravity: [0, -9.81]
 walls: {default: {type: separate, friction: 0.0}}
 time: {duration: 0.7, fps: 4000, cfl: 0.4}
