@@ -39,18 +39,24 @@ CASES = {
                                              "y0 + v0 t + 1/2 g t (t + dt)"),
     "free fall, adaptive dt (continuous)": ("free_fall", "ff.continuous", "fixed_dt != fixed_dt",
                                             "y0 + v0 t + 1/2 g t^2"),
-    "fixed-end bar: period": ("fixed_end_bar", "bar.period_error", "ppc == 4", "4 L / c, c = sqrt(E / rho), nu = 0"),
-    "fixed-end bar: v_com": ("fixed_end_bar", "bar.vcom_error", "ppc == 4", "triangle wave, period 4 L / c"),
+    "fixed-end bar: period, 4 ppc": ("fixed_end_bar", "bar.period_error", "ppc == 4",
+                                     "4 L / c, c = sqrt(E / rho), nu = 0"),
+    "fixed-end bar: period, 9 ppc": ("fixed_end_bar", "bar.period_error", "ppc == 9",
+                                     "4 L / c, c = sqrt(E / rho), nu = 0"),
+    "fixed-end bar: v_com, 4 ppc": ("fixed_end_bar", "bar.vcom_error", "ppc == 4", "triangle wave, period 4 L / c"),
+    "fixed-end bar: v_com, 9 ppc": ("fixed_end_bar", "bar.vcom_error", "ppc == 9", "triangle wave, period 4 L / c"),
     "P-wave front speed": ("wave_front", "wave.speed_error", "n_grid > 0", "c_p = sqrt((lambda + 2 mu) / rho)"),
     "P-wave speed from momentum": ("wave_front", "wave.momentum_speed_error", "n_grid > 0",
                                    "p = m v0 (1 - c_p t / L)"),
-    "elastic column: settlement": ("elastic_column", "col.settlement_error", "ppc == 4",
-                                   "rho g H^2 / (2 M), M = lambda + 2 mu"),
-    "elastic column: stress profile": ("elastic_column", "col.stress_error", "ppc == 4",
-                                       "sigma_yy = -rho g (H - y)"),
+    "elastic column: settlement, 4 ppc": ("elastic_column", "col.settlement_error", "ppc == 4",
+                                          "rho g H^2 / (2 M), M = lambda + 2 mu"),
+    "elastic column: settlement, 9 ppc": ("elastic_column", "col.settlement_error", "ppc == 9",
+                                          "rho g H^2 / (2 M), M = lambda + 2 mu"),
+    "elastic column: stress profile, 9 ppc": ("elastic_column", "col.stress_error", "ppc == 9",
+                                              "sigma_yy = -rho g (H - y)"),
     "spinning disk, APIC: L drift": ("spinning_disk", "spin.angular", "transfer == 'apic'", "L conserved"),
     "spinning disk, PIC (control): L drift": ("spinning_disk", "spin.angular", "transfer == 'pic'", "L conserved"),
-    "dam break: front RMS (Z)": ("dam_break", "dam.rms", "ppc == 4", "Martin & Moyce 1952 (a = 2.25 in)"),
+    "dam break: front RMS (Z), 4 ppc": ("dam_break", "dam.rms", "ppc == 4", "Martin & Moyce 1952 (a = 2.25 in)"),
     "sand collapse: runout vs Lube": ("sand_collapse", "sand.error_lube", "n_grid > 0",
                                       "(L - L0) / L0 = 1.2 a (Lube 2005)"),
 }
@@ -85,14 +91,15 @@ fig, ax = plt.subplots(figsize=(7, 5))
 for label, (case, col, query, ref) in CASES.items():
     df = pd.read_csv(REF / f"verification_{case}.csv").query(query)
     df = df[(df["status"] == "ok") & (df[col] > 0)].sort_values("n_grid")
-    if "PIC" in label or "discrete" in label:
+    if "PIC" in label or "discrete" in label or "APIC" in label or "4 ppc" in label:
         continue  # a failing control and a round-off floor: no convergence to show
-    ax.loglog(1.0 / df["n_grid"] * 1.0, df[col], "o-", label=label)
-h = np.array([1 / 16, 1 / 128])
-ax.loglog(h, 0.3 * (h / h[0]), "k--", lw=0.8, label="order 1")
-ax.loglog(h, 0.3 * (h / h[0]) ** 2, "k:", lw=0.8, label="order 2")
-ax.set_xlabel("dx / size[0] = 1 / n_grid")
-ax.set_ylabel("relative error (dam break: RMS in Z)")
+    size0 = 0.25 if case == "elastic_column" else 1.0  # domain width (m): dx = size0 / n_grid
+    ax.loglog(size0 / df["n_grid"], df[col], "o-", label=label)
+h = np.array([1 / 16, 1 / 256])
+ax.loglog(h, 0.02 * (h / h[0]), "k--", lw=0.8, label="order 1")
+ax.loglog(h, 0.02 * (h / h[0]) ** 2, "k:", lw=0.8, label="order 2")
+ax.set_xlabel("dx (m)")
+ax.set_ylabel("relative error")
 ax.set_title("Verification cases: error against resolution")
 ax.legend(fontsize=7)
 fig.tight_layout()

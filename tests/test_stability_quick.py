@@ -20,7 +20,11 @@ def summary(tmp_path_factory) -> pd.DataFrame:
     r = sweep("run", ROOT / "configs" / "stability.yaml", "--profile", "quick", "--jobs", "1", "--out", out,
               cwd=ROOT, timeout=400)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
-    return pd.read_csv(out / "summary.csv")
+    df = pd.read_csv(out / "summary.csv")
+    # the check named "nan" reads as NaN with pandas' default NA strings: read that column verbatim
+    df["diverged_check"] = pd.read_csv(out / "summary.csv", usecols=["diverged_check"], keep_default_na=False,
+                                       dtype=str)["diverged_check"]
+    return df
 
 
 def test_adaptive_cases_complete_bounded(summary):
