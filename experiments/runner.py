@@ -186,6 +186,24 @@ def _run_locked(pdir: Path) -> dict:
     return done
 
 
+def recompute_metrics(pdir: str | os.PathLike) -> bool:
+    """Evaluate the point's metric specs again on its stored run.nc (after a metric function changed) and
+    rewrite metrics.json atomically; the simulation is not rerun. False if the point has no ok run."""
+    from . import metrics as registry
+
+    pdir = Path(pdir)
+    done = points.read_done(pdir)
+    if done is None or done.get("status") != OK or not (pdir / RUN_FILE).is_file():
+        return False
+    cfg = json.loads((pdir / points.CONFIG).read_text())
+    with open_run_file(pdir / RUN_FILE) as run:
+        values = registry.compute(run, cfg.get("metrics") or ())
+    record = json.loads((pdir / points.METRICS).read_text())
+    record["metrics"] = values
+    write_json_atomic(pdir / points.METRICS, record)
+    return True
+
+
 def _die_with_parent() -> None:
     """With $SWEEP_PARENT_PID set (by the executors), get SIGKILL when the launching process dies, so a
     killed sweep leaves no orphan worker behind to race its resumed self (Linux only)."""

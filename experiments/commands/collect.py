@@ -19,6 +19,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="csv (default), parquet (one row per point) or netcdf (the sweep axes as dimensions)")
     p.add_argument("--output", "-o", metavar="FILE",
                    help="file to write (default: print csv; parquet/netcdf go to DIR/summary.parquet, DIR/metrics.nc)")
+    p.add_argument("--recompute-metrics", action="store_true",
+                   help="evaluate the metrics again on every finished run.nc (after a metric changed); "
+                        "no simulation is rerun")
     p.set_defaults(func=main)
 
 
@@ -26,6 +29,12 @@ def main(args: argparse.Namespace) -> int:
     from ..summary import dataset, load_meta, table, write_dataset, write_summary
 
     meta = load_meta(args.dir)
+    if args.recompute_metrics:
+        from .. import points
+        from ..runner import recompute_metrics
+
+        n = sum(recompute_metrics(points.point_dir(args.dir, p["key"])) for p in meta["points"])
+        print(f"metrics recomputed for {n} point(s)", file=sys.stderr)
     write_summary(args.dir, meta)
     df = table(args.dir, meta)
     out = Path(args.output) if args.output else None

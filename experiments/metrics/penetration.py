@@ -43,11 +43,13 @@ def penetration_time(run: xr.Dataset, ball: str = "ball", target: str = "target"
 
 
 def _impact_and_rebound(run: xr.Dataset, ball: str, target: str = "target") -> tuple[float, float]:
-    t, depth = _depth_series(run, ball, target)
+    """Fastest downward centre-of-mass speed of the ball up to its deepest point (on a coarse grid the
+    target's grid support reaches the ball before its particles touch, so the speed at first particle
+    contact would already be braked), and the fastest upward speed after it."""
+    _, depth = _depth_series(run, ball, target)
     _, _, vy = _ball_series(run, ball)
-    k0 = int(np.argmax(depth > 0)) if (depth > 0).any() else len(t) - 1
-    impact = -float(vy[k0])
     k = int(np.nanargmax(depth))
+    impact = float(np.max(-vy[: k + 1]))
     rebound = float(np.max(vy[k:]))
     return impact, max(rebound, 0.0)
 
