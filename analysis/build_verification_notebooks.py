@@ -126,7 +126,7 @@ def pareto(d):
     return d.loc[keep]
 
 
-TARGETS = {"fixed_end_bar": [0.3, 0.2, 0.1, 0.05, 0.03], "dam_break": [0.8, 0.6, 0.5, 0.45, 0.4]}
+TARGETS = {"fixed_end_bar": [0.15, 0.1, 0.06, 0.05, 0.045, 0.04], "dam_break": [1.0, 0.6, 0.53, 0.51, 0.5, 0.45]}
 
 
 def cheapest(d, target):
@@ -135,7 +135,7 @@ def cheapest(d, target):
 
 
 rows = []
-for case, d in df[df["profile"] != "mpm128"].groupby("case"):
+for case, d in df.groupby("case"):  # the sweep and the mpm128 reference row
     for t in TARGETS[case]:
         r = cheapest(d, t)
         rows.append({"case": case, "error target": t, "cheapest setting": None if r is None else r["setting"],
@@ -145,16 +145,15 @@ cheap = pd.DataFrame(rows)
 cheap'''
 
 SPEED_FIG = '''\
-ERROR_LABEL = {"fixed_end_bar": "fixed-end bar: RMS (v_com - exact) / v0",
-               "dam_break": "dam break: RMS |Z - Z_exp| (Martin & Moyce)"}
-fig, axes = plt.subplots(1, 2, figsize=(12, 5))
+ERROR_LABEL = {"fixed_end_bar": "RMS (v_com - exact) / v0", "dam_break": "RMS |Z - Z_exp| (Martin & Moyce)"}
+fig, axes = plt.subplots(1, 2, figsize=(14, 5.5), gridspec_kw={"wspace": 0.25})
 markers = {("quadratic", "apic"): "o", ("cubic", "apic"): "s", ("quadratic", "pic"): "^", ("cubic", "pic"): "D"}
-for ax, (case, d) in zip(axes, df.groupby("case")):
+for ax, (case, d) in zip(axes, df.groupby("case"), strict=True):
     sweep_pts = d[d["profile"] != "mpm128"]
     for (k, tr), g in sweep_pts.groupby(["kernel", "transfer"]):
         sc = ax.scatter(g["wall_time"], g["error"], marker=markers[(k, tr)], c=np.log2(g["n_grid"]), cmap="viridis",
                         vmin=5, vmax=7, s=30 + 40 * (g["cfl"] > 0.45), edgecolor="k", lw=0.4, label=f"{k} / {tr}")
-    front = pareto(sweep_pts)
+    front = pareto(d)
     ax.plot(front["wall_time"], front["error"], "r-", lw=1.2, label="Pareto front")
     ref = d[d["profile"] == "mpm128"]
     ax.scatter(ref["wall_time"], ref["error"], marker="*", s=220, c="orange", edgecolor="k", zorder=5,
@@ -163,16 +162,17 @@ for ax, (case, d) in zip(axes, df.groupby("case")):
     ax.set_yscale("log")
     ax.set_xlabel("wall time per run (s, 2-core CPU, shared)")
     ax.set_ylabel(ERROR_LABEL[case])
-    ax.set_title(case)
+    ax.set_title({"fixed_end_bar": "fixed-end bar", "dam_break": "dam break"}[case])
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
-cb = fig.colorbar(sc, ax=axes, shrink=0.8)
-cb.set_label("log2 n_grid (5: 32, 6: 64, 7: 128); large markers: cfl 0.6")
+    ax.legend(fontsize=7, loc="upper right", framealpha=0.6)
+cb = fig.colorbar(sc, ax=axes, shrink=0.8, ticks=[5, 6, 7])
+cb.ax.set_yticklabels(["32", "64", "128"])
+cb.set_label("n_grid (large markers: cfl 0.6, small: 0.3)")
 fig.suptitle("Speed against error (configs/speed_vs_error.yaml)")
 fig.savefig(FIG / "speed_vs_error.png", dpi=120, bbox_inches="tight")'''
 
 SPEED_FRONT = '''\
-pd.concat([pareto(d[d["profile"] != "mpm128"]) for _, d in df.groupby("case")])[
+pd.concat([pareto(d) for _, d in df.groupby("case")])[
     ["case", "setting", "wall_time", "substeps", "error"]]'''
 
 
@@ -226,7 +226,7 @@ def main(argv: list[str]) -> int:
                 exec(code, ns)  # noqa: S102
             print(markdown(ns["cheap"]))
             exec(SPEED_FRONT, ns)  # noqa: S102
-            front = pd.concat([ns["pareto"](d[d["profile"] != "mpm128"]) for _, d in ns["df"].groupby("case")])
+            front = pd.concat([ns["pareto"](d) for _, d in ns["df"].groupby("case")])
             print(markdown(front[["case", "setting", "wall_time", "error"]]))
             ref = ns["df"][ns["df"]["profile"] == "mpm128"]
             print(markdown(ref[["case", "setting", "wall_time", "substeps", "error"]]))
