@@ -120,7 +120,8 @@ fig, axes = sp.figure(1, 2)
 ax = axes[0, 0]
 ax.semilogx(adaptive["E"], adaptive["fragments.count"], "o-", label="adaptive dt: fragments")
 bad = fixed["status"].str.startswith("diverged")
-ax.semilogx(fixed["E"][~bad], fixed["fragments.count"][~bad], "s-", label="fixed dt 1e-4 s: fragments")
+dt_fixed = float(fixed["dt"].iloc[0])
+ax.semilogx(fixed["E"][~bad], fixed["fragments.count"][~bad], "s-", label=f"fixed dt {dt_fixed:.0e} s: fragments")
 for e in fixed["E"][bad]:
     ax.axvline(e, color="red", alpha=0.4)
 ax.set_xlabel("E (Pa)"); ax.set_ylabel("pieces at the end"); ax.legend(fontsize=8)
@@ -147,15 +148,19 @@ if len(soft):
     lines.append(f"E = {soft.min():.3g}..{soft.max():.3g} Pa: squashed below half its height on impact.")
 div = fixed[bad]
 if len(div):
-    lines.append(f"Snow with the fixed 1e-4 s step diverges at E >= {div['E'].min():.3g} Pa "
+    lines.append(f"Snow with the fixed {dt_fixed:.0e} s step diverges at E >= {div['E'].min():.3g} Pa "
                  f"(check: {', '.join(sorted(set(div['diverged_check'].dropna())))}); "
                  f"with the adaptive step every snow run completes: "
                  f"{(adaptive['status'] == 'ok').all()}.")
+bnc = adaptive[adaptive["bounced"] == 1]["E"]
+lines.append("Snow never bounces in this range." if bnc.empty else
+             f"Snow bounces (elastically, before it yields) only from E = {bnc.min():.3g} Pa up.")
 print("\\n".join(lines))"""),
         md("""**Where the report holds.** Soft blocks are squashed: below about 5e3 Pa the impact is faster than
 the block's own wave speed and the fixed-corotated block collapses (the engine stops it and names it);
 stiffer blocks deform less and leave the floor sooner: the contact time falls with E close to the
-E^-1/2 law and the rebound grows with E. Snow does not bounce (its plastic flow dissipates the impact).
+E^-1/2 law and the rebound grows with E. Soft snow does not bounce: its plastic flow dissipates the
+impact (the table says from which E stiff snow starts to rebound elastically before it yields).
 
 **Where it was an artifact.** The snow *explosion* at large E is not physics: it appears only with the
 fixed time step, once c dt / dx passes 1 (c grows with sqrt(E) and with hardening). With the time step
@@ -196,8 +201,8 @@ fig, axes = sp.figure(2, len(Ns), figsize=(3.2 * len(Ns), 4.6))
 for j, N in enumerate(Ns):
     for i, model in enumerate(["legacy", "consistent"]):
         run = open_run(RESULTS, N=N, material="elastic", mass_model=model)
-        row = table[(table.N == N) & (table.material == "elastic") & (table.mass_model == model)].iloc[0]
-        t_deep = float(run["time"].values[np.nanargmax(-run["bbox_min"].values[:, 1, 1])])
+        ball = list(run["object_name"].values).index("ball")
+        t_deep = float(run["time"].values[np.nanargmax(-run["bbox_min"].values[:, ball, 1])])
         sp.draw_particles(axes[i, j], run, sp.nearest_snapshot(run, t_deep), f"{model}, N={N:.0e}", size=0.6)
 sp.export(fig, "particle_count_snapshots")
 fig, axes = sp.figure(1, len(Ns), figsize=(3.2 * len(Ns), 2.4))

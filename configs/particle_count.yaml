@@ -30,9 +30,10 @@ metrics:
   - {name: ball_energy_absorbed, params: {ball: ball}}
   - {name: target_intact, params: {target: target}}
   - {name: mass_factor, params: {target: target}}
-record: {fields: [position, velocity], every: 10}
+record: {fields: [position], every: 4}   # 8 ms apart (the penetration lasts ~10-50 ms)
 profiles:
   quick:
     scene_profile: quick
     sweep:
       N: {values: [500, 5000, 50000]}
+    record: {every: 2}
