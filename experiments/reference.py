@@ -74,10 +74,14 @@ def _key(row: pd.Series, aliases: list[str]) -> tuple:
 
 
 def compare(new: pd.DataFrame, ref: pd.DataFrame, aliases: list[str],
-            tolerances: dict[str, Tolerance]) -> pd.DataFrame:
+            tolerances: dict[str, Tolerance], per_point: pd.DataFrame | None = None) -> pd.DataFrame:
     """One row per (point, metric) that differs or is out of tolerance: point, metric, reference, new,
-    allowed, ok. Points present in one table only are reported with metric '<point>'."""
+    allowed, ok. Points present in one table only are reported with metric '<point>'.
+
+    `per_point` (aliases + one column per metric) gives each point its own absolute tolerance, measured at
+    that point; the experiment-wide one of `tolerances` then only sets a floor of PER_POINT_FLOOR of it."""
     rows: list[dict[str, Any]] = []
+    local = {_key(r, aliases): r for _, r in per_point.iterrows()} if per_point is not None else {}
     ref_by = {_key(r, aliases): r for _, r in ref.iterrows()}
     new_by = {_key(r, aliases): r for _, r in new.iterrows()}
     for key in sorted(set(ref_by) | set(new_by)):
@@ -94,6 +98,8 @@ def compare(new: pd.DataFrame, ref: pd.DataFrame, aliases: list[str],
             rv = float(r[m]) if m in r and pd.notna(r[m]) else math.nan
             nv = float(n[m]) if m in n and pd.notna(n[m]) else math.nan
             tol = tolerances.get(m, Tolerance())
+            if key in local and m in local[key] and pd.notna(local[key][m]):
+                tol = Tolerance(abs=max(float(local[key][m]), PER_POINT_FLOOR * tol.abs), rel=tol.rel)
             ok = tol.allows(rv, nv)
             if not ok or rv != nv and not (math.isnan(rv) and math.isnan(nv)):
                 rows.append({"point": label, "metric": m, "reference": rv, "new": nv,
@@ -101,17 +107,32 @@ def compare(new: pd.DataFrame, ref: pd.DataFrame, aliases: list[str],
     return pd.DataFrame(rows, columns=["point", "metric", "reference", "new", "allowed", "ok"])
 
 
+PER_POINT_FLOOR = 0.01
+
+
 def spread_tolerances(runs: pd.DataFrame, aliases: list[str], k: float = 4.0,
-                      floor_rel: float = 1e-6) -> dict[str, dict[str, float]]:
-    """Tolerances from repeated runs over sampling seeds: for each metric, k times the largest standard
-    deviation over the points (absolute), plus a tiny relative floor for float round-off."""
+                      floor_rel: float = 1e-6) -> tuple[dict[str, dict[str, float]], pd.DataFrame]:
+    """Tolerances from repeated runs over sampling seeds: per point, k times the seed-to-seed standard
+    deviation of each metric (a DataFrame: aliases without seed + metric columns); experiment-wide, k times
+    the largest of those (absolute), with a tiny relative floor for float round-off."""
     group = [a for a in aliases if a != "seed"]
+    metrics = metric_columns(runs, aliases)
+    std = runs.groupby(group, dropna=False)[metrics].std(ddof=1)
+    per_point = (k * std).reset_index()
     out: dict[str, dict[str, float]] = {}
-    for m in metric_columns(runs, aliases):
-        std = runs.groupby(group, dropna=False)[m].std(ddof=1)
-        s = float(np.nanmax(std.values)) if np.isfinite(std.values).any() else 0.0
+    for m in metrics:
+        s = float(np.nanmax(std[m].values)) if np.isfinite(std[m].values).any() else 0.0
         out[m] = {"abs": float(f"{k * s:.3g}"), "rel": floor_rel}
-    return out
+    return out, per_point
+
+
+def per_point_path(name: str, profile: str | None, root: Path = REFERENCE_DIR) -> Path:
+    return root / f"{reference_name(name, profile)}-tolerance.csv"
+
+
+def read_per_point(name: str, profile: str | None, root: Path = REFERENCE_DIR) -> pd.DataFrame | None:
+    path = per_point_path(name, profile, root)
+    return pd.read_csv(path) if path.is_file() else None
 
 
 def write_tolerances(name: str, metrics: dict[str, dict[str, float]], source: str,

@@ -89,7 +89,8 @@ def test_metrics_match_the_committed_reference(quick, name):
     plan = load_plan(ROOT / "configs" / f"{name}.yaml", profile="quick")
     new = ref.trim(summary(quick, name), plan.aliases)
     old = ref.read_reference(ref.reference_path(name, "quick"))
-    diff = ref.compare(new, old, plan.aliases, ref.load_tolerances(f"{name}-quick"))
+    diff = ref.compare(new, old, plan.aliases, ref.load_tolerances(f"{name}-quick"),
+                       ref.read_per_point(name, "quick"))
     bad = diff[~diff.ok]
     assert bad.empty, bad.to_string()
 
@@ -103,9 +104,9 @@ def test_a_metric_moved_beyond_its_tolerance_is_caught(quick):
     assert "contact_duration" in tol
     moved = old.copy()
     i = moved.contact_duration.notna().idxmax()
-    t = tol["contact_duration"]
+    t = tol["contact_duration"]  # the experiment-wide tolerance bounds every per-point one
     moved.loc[i, "contact_duration"] += 2 * (t.abs + t.rel * abs(moved.loc[i, "contact_duration"])) + 1e-12
-    diff = ref.compare(new, moved, plan.aliases, tol)
+    diff = ref.compare(new, moved, plan.aliases, tol, ref.read_per_point(name, "quick"))
     assert list(diff[~diff.ok].metric) == ["contact_duration"]
 
 

@@ -56,13 +56,16 @@ def main(args: argparse.Namespace) -> int:
         spread_sets = dict(sets, repeats=args.spread)
         spread_plan, runs = run_and_table(args.config, args.profile, spread_sets,
                                           str(plan.default_out()) + "-spread", args.jobs)
-        tol = ref.spread_tolerances(runs, spread_plan.aliases)
-        source = (f"4 x the largest seed-to-seed standard deviation over {args.spread} sampling seeds, "
+        tol, per_point = ref.spread_tolerances(runs, spread_plan.aliases)
+        source = (f"4 x the seed-to-seed standard deviation over {args.spread} sampling seeds, per point in "
+                  f"{ref.per_point_path(plan.name, args.profile).name} (here the largest over the points), "
                   f"measured {dt.date.today().isoformat()}")
         ref.write_tolerances(name, tol, source)
+        per_point.to_csv(ref.per_point_path(plan.name, args.profile), index=False)
         console.print(f"tolerances for {name} written to {ref.REFERENCE_DIR / ref.TOLERANCE_FILE}")
     tolerances = ref.load_tolerances(name)
-    diff = ref.compare(new, old, aliases, tolerances) if old is not None else None
+    per_point = ref.read_per_point(plan.name, args.profile)
+    diff = ref.compare(new, old, aliases, tolerances, per_point) if old is not None else None
     if diff is not None and len(diff):
         t = Table(title=f"{name}: differences from {path}")
         for c in diff.columns:
