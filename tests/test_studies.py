@@ -49,7 +49,7 @@ def test_contact_time_falls_with_E_near_the_half_power_law(quick):
     stiff = ok[ok.max_compression > 0.9]
     slope = np.polyfit(np.log10(stiff.E), np.log10(stiff.contact_duration), 1)[0]
     # -1/2 from t_c ~ 2 L / c; the coarse quick grid resolves the contact layer to about one cell, which
-    # puts a floor of ~dx / v under t_c at the stiffest point and flattens the slope (measured -0.38)
+    # puts a floor of ~dx / v under t_c at the stiffest point and flattens the slope (measured -0.34)
     assert -0.6 < slope < -0.3
     assert (np.diff(ok.max_compression.values) > 0).all()  # and deform less
     soft = df[df.E < 5e3]
