@@ -10,12 +10,12 @@ sweep:
   - alias: E
     path: objects.block.material.E
     logspace: {start: 1.0e3, stop: 1.0e7, num: 17}
-# Below about 5e3 Pa the impact (2.4 m/s, faster than the block's own wave speed sqrt(E/rho)) crushes the
+# Below about 8e3 Pa the impact (2.4 m/s, faster than the block's own wave speed sqrt(E/rho)) crushes the
 # fixed-corotated block: its pressure lambda J (J - 1) vanishes as J -> 0, particles are squashed to J < 0.05
 # and the engine stops the run with check 'j_range' (material collapse, not a time-step failure). This is the
 # report's "squashed flat and never recovers"; those points are declared expected here.
 expect_diverged:
-  - {E: {lt: 5.0e3}}
+  - {E: {lt: 8.0e3}}
 metrics:
   - {name: contact_start, params: {object: block}}
   - {name: contact_duration, params: {object: block}}

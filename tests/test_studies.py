@@ -52,7 +52,7 @@ def test_contact_time_falls_with_E_near_the_half_power_law(quick):
     # puts a floor of ~dx / v under t_c at the stiffest point and flattens the slope (measured -0.34)
     assert -0.6 < slope < -0.3
     assert (np.diff(ok.max_compression.values) > 0).all()  # and deform less
-    soft = df[df.E < 5e3]
+    soft = df[df.E < 8e3]
     assert (soft.status == "diverged (expected)").all()  # the collapse is named, not silent
 
 

@@ -99,9 +99,9 @@ def test_spinning_disk(run_quick):
 def test_dam_break(run_quick):
     df = run_quick("dam_break")
     row = df.iloc[0]
-    # the front never outruns Ritter's frictionless bound Z = 1 + 2T by more than the jitter of the sampling
-    # (a quarter particle spacing / a = 0.02)
-    assert row["dam.ritter_margin"] > -0.05
+    # the front never outruns Ritter's frictionless shallow-water bound Z = 1 + 2T over the data's time range
+    # (measured margin 1.2-1.5 in Z)
+    assert row["dam.ritter_margin"] > 0
     # RMS distance to Martin & Moyce (mm2) below 0.6 in Z at n_grid 32 (measured 0.52; the inviscid,
     # frictionless model runs ahead of the experiment, see docs/verification.md)
     assert row["dam.rms"] < 0.6
