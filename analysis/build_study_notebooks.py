@@ -156,7 +156,7 @@ bnc = adaptive[adaptive["bounced"] == 1]["E"]
 lines.append("Snow never bounces in this range." if bnc.empty else
              f"Snow bounces (elastically, before it yields) only from E = {bnc.min():.3g} Pa up.")
 print("\\n".join(lines))"""),
-        md("""**Where the report holds.** Soft blocks are squashed: below about 5e3 Pa the impact is faster than
+        md("""**Where the report holds.** Soft blocks are squashed: below about 8e3 Pa the impact is faster than
 the block's own wave speed and the fixed-corotated block collapses (the engine stops it and names it);
 stiffer blocks deform less and leave the floor sooner: the contact time falls with E close to the
 E^-1/2 law and the rebound grows with E. Soft snow does not bounce: its plastic flow dissipates the
