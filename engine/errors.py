@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 class SimulationDiverged(RuntimeError):
     """The run became unstable. Carries where, when and why, so it can be recorded."""
 
-    check: str  # nan | j_range | cfl | outside_domain | energy
+    check: str  # non_finite | j_range | cfl | outside_domain | energy
     time: float
     step: int
     particle: int

@@ -278,7 +278,7 @@ class Simulation:
         ck = s.run_checks(lo, hi).to_numpy()
         fail = None
         if ck[CI["nan"]] > 0:
-            fail = ("nan", int(ck[CI["nan_particle"]]),
+            fail = ("non_finite", int(ck[CI["nan_particle"]]),
                     f"{int(ck[CI['nan']])} particles with NaN/Inf in position, velocity, C or F")
         elif ck[CI["j_particle"]] < 1e29:
             fail = ("j_range", int(ck[CI["j_particle"]]),

@@ -97,7 +97,7 @@ def test_oversized_fixed_dt_raises_simulation_diverged():
         for _ in sim2.frames(duration=0.25, fps=40):
             pass
     err = info.value
-    assert err.check in {"nan", "j_range", "outside_domain", "cfl", "energy"}
+    assert err.check in {"non_finite", "j_range", "outside_domain", "cfl", "energy"}
     assert err.time > 0 and err.step > 0 and err.particle >= 0
     assert err.cfl["cfl_wave"] > 1.0
     assert err.check in str(err)

@@ -11,7 +11,7 @@ from tests.sweep_helpers import ROOT, sweep
 
 # "total energy rising above its start plus external work by more than a few percent" (references.md s. 4)
 ENERGY_TOL = 0.05
-CHECKS = {"nan", "j_range", "outside_domain", "cfl", "energy"}  # SimulationDiverged.check values
+CHECKS = {"non_finite", "j_range", "outside_domain", "cfl", "energy"}  # SimulationDiverged.check values
 
 
 @pytest.fixture(scope="module")
@@ -21,7 +21,7 @@ def summary(tmp_path_factory) -> pd.DataFrame:
               cwd=ROOT, timeout=400)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
     df = pd.read_csv(out / "summary.csv")
-    # the check named "nan" reads as NaN with pandas' default NA strings: read that column verbatim
+    # read the check names verbatim (no NA guessing)
     df["diverged_check"] = pd.read_csv(out / "summary.csv", usecols=["diverged_check"], keep_default_na=False,
                                        dtype=str)["diverged_check"]
     return df

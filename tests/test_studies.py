@@ -62,7 +62,7 @@ def test_snow_explodes_only_with_the_fixed_time_step(quick):
     assert (adaptive.status == "ok").all()  # the adaptive step never explodes, at any E
     assert (adaptive.max_cfl <= 0.4 + 1e-6).all()
     stiffest = fixed[fixed.E == fixed.E.max()].iloc[0]
-    assert stiffest.status == "diverged (expected)" and stiffest.diverged_check in ("nan", "j_range", "cfl",
+    assert stiffest.status == "diverged (expected)" and stiffest.diverged_check in ("non_finite", "j_range", "cfl",
                                                                                    "outside_domain", "energy")
     assert (adaptive.bounced[adaptive.E <= 1e5] == 0).all()  # soft snow does not bounce
 

@@ -125,7 +125,7 @@ def test_diverging_point_is_isolated(tmp_path):
     df = pd.read_csv(tmp_path / "out" / "summary.csv", keep_default_na=False, na_values=[""])  # check "nan"
     assert list(df["status"]) == ["ok", "diverged"]
     bad = df.iloc[1]
-    assert bad["diverged_check"] in ("nan", "j_range", "cfl", "outside_domain", "energy")
+    assert bad["diverged_check"] in ("non_finite", "j_range", "cfl", "outside_domain", "energy")
     assert 0 < bad["diverged_time"] < 0.1 and math.isnan(bad["max_speed"])
     key = bad["point"]
     m = json.loads((tmp_path / "out" / "points" / key / "metrics.json").read_text())

@@ -41,7 +41,8 @@ def fake_sweep(tmp_path):
         pdir = point_dir(out, p.key)
         prepare(pdir, point_config(plan, p, 1))
         status = "diverged" if p.values["E"] == 4e3 else "failed" if i == 2 else "ok"
-        div = {"check": "nan", "time": 0.05, "step": 7, "particle": 3, "cfl": {}} if status == "diverged" else None
+        div = ({"check": "non_finite", "time": 0.05, "step": 7, "particle": 3, "cfl": {}}
+               if status == "diverged" else None)
         m = {"max_speed": p.values["E"] / 1e3, "com.x": 0.5, "com.y": 0.25} if status == "ok" else {}
         write_json_atomic(pdir / METRICS, {"status": status, "metrics": m, "divergence": div})
         write_done(pdir, {"status": status, "wall_time": 1.5, "substeps": 10, "divergence": div, "message": ""})
