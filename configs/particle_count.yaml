@@ -23,6 +23,11 @@ sweep:
   - alias: mass_model
     path: numerics.mass_model
     values: [consistent, legacy]
+# Far below one particle per cell (N = 500 is 0.03-0.12 per cell) the target is no continuum: it falls apart
+# (numerical fracture) and its particles can be crushed below J = 0.05, which the engine reports as
+# divergence (check j_range). Those points may diverge.
+expect_diverged:
+  - {N: 500}
 metrics:
   - {name: penetration_depth, params: {ball: ball, target: target}}
   - {name: penetration_time, params: {ball: ball, target: target}}
