@@ -152,6 +152,12 @@ if len(div):
                  f"(check: {', '.join(sorted(set(div['diverged_check'].dropna())))}); "
                  f"with the adaptive step every snow run completes: "
                  f"{(adaptive['status'] == 'ok').all()}.")
+done = fixed[~bad]
+if len(done):
+    top = done.sort_values("E").iloc[-1]
+    same = adaptive[adaptive["E"] == top["E"]].iloc[0]
+    lines.append(f"At E = {top['E']:.3g} Pa the fixed step (max CFL {top['max_cfl']:.2f}) leaves "
+                 f"{top['fragments.count']:.0f} pieces, the adaptive step {same['fragments.count']:.0f}.")
 bnc = adaptive[adaptive["bounced"] == 1]["E"]
 lines.append("Snow never bounces in this range." if bnc.empty else
              f"Snow bounces (elastically, before it yields) only from E = {bnc.min():.3g} Pa up.")
@@ -164,7 +170,9 @@ impact (the table says from which E stiff snow starts to rebound elastically bef
 
 **Where it was an artifact.** The snow *explosion* at large E is not physics: it appears only with the
 fixed time step, once c dt / dx passes 1 (c grows with sqrt(E) and with hardening). With the time step
-that follows the sound speed, the same E completes with bounded energy. At the highest E the measured
+that follows the sound speed, the same E completes with bounded energy. The break-up into many pieces
+before it tracks the same CFL number: with the fixed step the piece count climbs once the CFL number
+passes about 1, while with the adaptive step the block stays in one or a few pieces. At the highest E the measured
 contact time also flattens towards a floor of a few dx / v: the grid resolves the contact layer only to
 about one cell, so the stiffest points need a finer grid to follow the law."""),
     ]
