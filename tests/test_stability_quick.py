@@ -6,8 +6,7 @@ from __future__ import annotations
 
 import pandas as pd
 import pytest
-
-from tests.sweep_helpers import ROOT, sweep
+from sweep_helpers import ROOT, sweep
 
 # "total energy rising above its start plus external work by more than a few percent" (references.md s. 4)
 ENERGY_TOL = 0.05

@@ -9,9 +9,9 @@ import math
 
 import pandas as pd
 import pytest
+from sweep_helpers import ROOT, sweep
 
 from experiments.metrics.verification import observed_order
-from tests.sweep_helpers import ROOT, sweep
 
 CONFIGS = ROOT / "configs" / "verification"
 
