@@ -176,23 +176,6 @@ class Solver:
         order, slab_start, n_binned, n_slabs = self.order, self.slab_start, self.n_binned, self.n_slabs
         grid_n = self.grid_n
 
-        @ti.func
-        def n_grid_nodes():
-            total = 1
-            for d in ti.static(range(dim)):
-                total *= grid_n[None][d]
-            return total
-
-        @ti.func
-        def node_of(k):
-            """Grid index of the k-th node of the real grid (row-major; the last axis fastest)."""
-            idx = ti.Vector.zero(ti.i32, dim)
-            rest = k
-            for d in ti.static(range(dim - 1, -1, -1)):
-                idx[d] = rest % grid_n[None][d]
-                rest = rest // grid_n[None][d]
-            return idx
-
         shift = 0.5 if quadratic else 1.0
 
         @ti.func
@@ -282,12 +265,53 @@ class Solver:
                     grid_v[node] = grid_v[node] + wt * (mv + affine @ dpos)
                     grid_m[node] = grid_m[node] + wt * mass[p]
 
+        @ti.func
+        def update_node(I_, dt):
+            """Momentum to velocity, gravity, walls."""
+            if grid_m[I_] > 0:
+                gv = grid_v[I_] / grid_m[I_]
+                if ti.static(flip):
+                    grid_v0[I_] = gv
+                gv += dt * gravity[None]
+                for d in ti.static(range(dim)):
+                    side = -1
+                    # node pad is x = 0 and node pad + cells is x = size. Nodes beyond are wall nodes; a
+                    # sticky or slip wall also holds the node on the wall itself, so that the particle layer
+                    # touching it cannot lift off, while a separating wall lets the body leave freely
+                    lo_node, hi_node = pad[None], grid_n[None][d] - 2 - pad[None]
+                    if I_[d] < lo_node or (I_[d] == lo_node and wall_type[2 * d] != 2):
+                        side = 2 * d
+                    elif I_[d] > hi_node or (I_[d] == hi_node and wall_type[2 * d + 1] != 2):
+                        side = 2 * d + 1
+                    if side >= 0:
+                        sign = ti.select(side % 2 == 0, 1.0, -1.0)  # inward normal along axis d
+                        vn = gv[d] * sign
+                        t = wall_type[side]
+                        if t == 0:
+                            gv = ti.zero(gv)
+                        elif t == 1 or vn < 0:
+                            gvt = gv
+                            gvt[d] = 0.0
+                            mu = wall_mu[side]
+                            if mu > 0 and vn < 0:
+                                vt = gvt.norm()
+                                gvt *= ti.max(0.0, 1.0 - mu * (-vn) / (vt + 1e-30))
+                            gv = gvt
+                grid_v[I_] = gv
+
+        @ti.func
+        def clear_node(I_):
+            grid_v[I_] = ti.zero(grid_v[I_])
+            grid_m[I_] = 0.0
+
         @ti.kernel
         def substep(dt: float) -> ti.types.vector(3, float):
-            for k in range(n_grid_nodes()):
-                I_ = node_of(k)
-                grid_v[I_] = ti.zero(grid_v[I_])
-                grid_m[I_] = 0.0
+            if ti.static(dim == 2):
+                for i, j in ti.ndrange(grid_n[None][0], grid_n[None][1]):
+                    clear_node(ti.Vector([i, j]))
+            else:
+                for i, j, k in ti.ndrange(grid_n[None][0], grid_n[None][1], grid_n[None][2]):
+                    clear_node(ti.Vector([i, j, k]))
             dx = dxf[None]
             D_inv = D_inv_factor / (dx * dx)
             max_c[None] = 0.0
@@ -300,38 +324,12 @@ class Solver:
                             p2g_particle(order[j], dt, dx, D_inv, False)
             for p in range(n_binned[None], n_active[None]):  # not yet binned (or GPU): atomic adds
                 p2g_particle(p, dt, dx, D_inv, True)
-            for k in range(n_grid_nodes()):  # grid update and walls
-                I_ = node_of(k)
-                if grid_m[I_] > 0:
-                    gv = grid_v[I_] / grid_m[I_]
-                    if ti.static(flip):
-                        grid_v0[I_] = gv
-                    gv += dt * gravity[None]
-                    for d in ti.static(range(dim)):
-                        side = -1
-                        # node pad is x = 0 and node pad + cells is x = size. Nodes beyond are wall nodes; a
-                        # sticky or slip wall also holds the node on the wall itself, so that the particle layer
-                        # touching it cannot lift off, while a separating wall lets the body leave freely
-                        lo_node, hi_node = pad[None], grid_n[None][d] - 2 - pad[None]
-                        if I_[d] < lo_node or (I_[d] == lo_node and wall_type[2 * d] != 2):
-                            side = 2 * d
-                        elif I_[d] > hi_node or (I_[d] == hi_node and wall_type[2 * d + 1] != 2):
-                            side = 2 * d + 1
-                        if side >= 0:
-                            sign = ti.select(side % 2 == 0, 1.0, -1.0)  # inward normal along axis d
-                            vn = gv[d] * sign
-                            t = wall_type[side]
-                            if t == 0:
-                                gv = ti.zero(gv)
-                            elif t == 1 or vn < 0:
-                                gvt = gv
-                                gvt[d] = 0.0
-                                mu = wall_mu[side]
-                                if mu > 0 and vn < 0:
-                                    vt = gvt.norm()
-                                    gvt *= ti.max(0.0, 1.0 - mu * (-vn) / (vt + 1e-30))
-                                gv = gvt
-                    grid_v[I_] = gv
+            if ti.static(dim == 2):  # grid update and walls, over the real grid (no index arithmetic)
+                for i, j in ti.ndrange(grid_n[None][0], grid_n[None][1]):
+                    update_node(ti.Vector([i, j]), dt)
+            else:
+                for i, j, k in ti.ndrange(grid_n[None][0], grid_n[None][1], grid_n[None][2]):
+                    update_node(ti.Vector([i, j, k]), dt)
             max_v[None] = 0.0
             max_gradv[None] = 0.0
             for p in range(n_active[None]):  # G2P and advection
