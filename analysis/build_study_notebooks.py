@@ -227,7 +227,7 @@ for j, mat in enumerate(mats):
         ax.loglog(sub.N, sub.penetration_depth.clip(lower=1e-4), marker, label=model)
     leg = table[(table.material == mat) & (table.mass_model == "legacy")].sort_values("N")
     con = table[(table.material == mat) & (table.mass_model == "consistent")].sort_values("N")
-    ref = int(np.argmin(np.abs(np.log(leg.mass_factor.values))))   # the N where legacy mass is closest to true
+    ref = int(np.nanargmin(np.abs(np.log(leg.mass_factor.values))))  # the N where legacy mass is closest to true
     expect = con.penetration_depth.values[ref] * leg.mass_factor.values[ref] / leg.mass_factor.values
     ax.loglog(leg.N, expect, "--", color="gray", label="1/k from the k~1 point")
     ax.set_title(mat); ax.set_xlabel("target particles N"); ax.set_ylabel("max penetration (m)")
