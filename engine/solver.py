@@ -204,14 +204,20 @@ class Solver:
             return (prm[COL["lam"]] + 2.0 * prm[COL["mu"]]) * h * Jnow / prm[COL["rho"]]
 
         @ti.func
+        def kind_of(p):
+            """The particle's material kind (a constant when the scene has only one)."""
+            k = 0
+            if ti.static(not single):
+                k = kind[p]
+            return k
+
+        @ti.func
         def constitutive(p, dt):
             """Update the particle's deformation; return its Kirchhoff stress and squared wave speed."""
             tau = ti.Matrix.zero(float, dim, dim)
             c2 = 0.0
             prm = prm_f[obj[p]]
-            k = 0
-            if ti.static(not single):
-                k = kind[p]
+            k = kind_of(p)
             for kk in ti.static(kinds):
                 if ti.static(single) or k == int(kk):
                     if ti.static(kk == Kind.WATER):
@@ -361,9 +367,7 @@ class Solver:
         def energy_density(p):
             e = 0.0
             prm = prm_f[obj[p]]
-            k = 0
-            if ti.static(not single):
-                k = kind[p]
+            k = kind_of(p)
             for kk in ti.static(kinds):
                 if ti.static(single) or k == int(kk):
                     if ti.static(kk == Kind.WATER):
@@ -549,9 +553,7 @@ class Solver:
             for p in range(n_active[None]):
                 tau = ti.Matrix.zero(float, dim, dim)
                 prm = prm_f[obj[p]]
-                k = 0
-                if ti.static(not single):
-                    k = kind[p]
+                k = kind_of(p)
                 for kk in ti.static(kinds):
                     if ti.static(single) or k == int(kk):
                         if ti.static(kk == Kind.WATER):
