@@ -8,6 +8,7 @@
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 
@@ -34,6 +35,7 @@ class StepStats:
     dt_max: float = 0.0
     cfl_wave: float = 0.0  # max (c dt / dx)
     cfl_advective: float = 0.0  # max (|v| dt / dx)
+    wall: float = 0.0  # s of wall time spent stepping (substeps and their checks)
 
     def add(self, dt: float, c: float, v: float, dx: float) -> None:
         self.substeps += 1
@@ -98,6 +100,7 @@ class Simulation:
         self._last_dt = 0.0
         self._travel = 0.0  # cells the fastest particle may have moved since the last binning
         self._rebin()
+        self.solver.run_checks(*self.time_cfg.j_range)  # compiled now rather than while stepping
         first = self.diagnostics()
         self.initial_diagnostics = first
         self._energy_scale = (abs(first["kinetic"]) + abs(first["elastic"])
@@ -142,6 +145,7 @@ class Simulation:
             i += o.n
         for k, e in enumerate(self.emitters):
             params[len(self.objects) + k] = e.material.row()
+        s.reset()
         s.obj_param.from_numpy(params.astype(fdt))
         s.load(xs, vs, ms, vols, objs, kinds, n0)
         s.grid_n[None] = list(self.grid_shape)
@@ -243,18 +247,22 @@ class Simulation:
         """Step until time t_end (s). Raises SimulationDiverged when a check fails."""
         s, tc, dx = self.solver, self.time_cfg, self.domain.dx
         stats = StepStats()
+        t0 = time.perf_counter()
         while self.t < t_end - 1e-12 * max(1.0, t_end):
             dt, c, v = self._next_dt(t_end)
             if self.emitters:
                 self._emit(dt)
             self._maybe_rebin(v, dt)
             self._maxima = s.substep(dt).to_numpy()
+            if not s.stepped:  # a fresh solver's first substep compiled the kernel: not stepping time
+                s.stepped, t0 = True, time.perf_counter()
             self._last_dt = dt
             stats.add(dt, c, v, dx)
             self.t += dt
             self.step_count += 1
             if self.step_count % tc.check_every == 0:
                 self._check(stats)
+        stats.wall = time.perf_counter() - t0
         self._check(stats)
         return stats
 

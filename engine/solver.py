@@ -154,6 +154,7 @@ class Solver:
         self.order = ti.field(ti.i32, cap)
         self.slab_start = ti.field(ti.i32, self.n_slabs + 1)
         self.n_binned = ti.field(ti.i32, ())
+        self.stepped = False  # set by the first substep (which compiles the kernel)
         self._build()
 
     # ------------------------------------------------------------------ kernels
@@ -167,6 +168,7 @@ class Solver:
         D_inv_factor = 4.0 if quadratic else 3.0
         upd = make_updates(dim, viscous=st.viscous)
         x, v, C, F, J, Jp, pw = self.x, self.v, self.C, self.F, self.J, self.Jp, self.plastic_work
+        cap = self.sz.capacity
         mass, vol, obj, kind, birth, n_active = self.mass, self.vol, self.obj, self.kind, self.birth, self.n_active
         prm_f, grid_v, grid_m, grid_v0 = self.obj_param, self.grid_v, self.grid_m, self.grid_v0
         wall_type, wall_mu, gravity = self.wall_type, self.wall_mu, self.gravity
@@ -546,6 +548,34 @@ class Solver:
             n_binned[None] = 0
 
         stress_out = self.stress_out
+        pool = [f for f in (x, v, C, F, J, Jp, pw, mass, vol, obj, kind, birth, stress_out, order) if f is not None]
+        grids = [f for f in (grid_v, grid_m, grid_v0) if f is not None]
+        per_object = [self.obj_mass, self.obj_mx, self.obj_mv, self.obj_lo, self.obj_hi]
+
+        @ti.kernel
+        def reset():
+            """Every field back to zero, as in a fresh process: a cached solver carries nothing from the
+            scene it ran before into the next one."""
+            for f in ti.static(pool):
+                for p in range(cap):
+                    f[p] = ti.zero(f[p])
+            for f in ti.static(grids):
+                for I in ti.grouped(f):
+                    f[I] = ti.zero(f[I])
+            for f in ti.static(per_object):
+                for o in range(n_obj):
+                    f[o] = ti.zero(f[o])
+            for i in range(N_DIAG):
+                diag[i] = 0.0
+            for i in range(N_CHECK):
+                check[i] = 0.0
+            for i in range(n_slabs + 1):
+                slab_start[i] = 0
+            max_c[None] = 0.0
+            max_v[None] = 0.0
+            max_gradv[None] = 0.0
+            n_active[None] = 0
+            n_binned[None] = 0
 
         @ti.kernel
         def particle_stress():
@@ -574,7 +604,7 @@ class Solver:
 
         self.particle_stress = particle_stress
         self.substep, self.diagnostics, self.run_checks = substep, diagnostics, run_checks
-        self.worst_particle, self.load = worst_particle, load
+        self.worst_particle, self.load, self.reset = worst_particle, load, reset
 
         if st.emitters:
             vec = ti.types.vector(dim, float)

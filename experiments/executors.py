@@ -1,20 +1,25 @@
-"""Where points run: `LocalExecutor` (N worker subprocesses on this machine) or `DaskExecutor` (tasks on a
-dask.distributed cluster, each running its point in a subprocess on the worker).
+"""Where points run: `LocalExecutor` (worker processes on this machine) or `DaskExecutor` (tasks on a
+dask.distributed cluster).
 
-Either way a point runs as `python -m experiments.runner POINT_DIR` in its own process (one Taichi
-runtime per process) with `MPM_THREADS` set so that the points running at once share the cores.
+Isolation `warm` (the default): each slot is a long-lived `python -m experiments.worker --serve` that runs
+point after point with the imports, the Taichi runtime and the compiled kernels kept warm (experiments.warm).
+A worker that dies fails only the point it held (recorded with the signal or exit code) and is replaced; it
+is recycled after `max_points` points or past `max_memory` bytes resident; a point running longer than
+`timeout` s kills its worker and is recorded `failed (timeout)`. Points of one compiled structure go to the
+same worker where possible, the longest first (experiments.cost). Isolation `process`: one fresh
+`python -m experiments.worker POINT_DIR` per point. Either way `MPM_THREADS` is set so that the points
+running at once share the cores.
 """
 
 from __future__ import annotations
 
 import fcntl
 import os
-import signal
+import select
 import subprocess
-import sys
+import threading
 import time
 import uuid
-from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,7 +28,9 @@ from typing import Any
 from . import points
 from .provenance import now
 from .storage import write_json_atomic, write_text_atomic
+from .warm import DEFAULT_MAX_MEMORY, DEFAULT_MAX_POINTS, WarmWorker, exit_message, point_command, worker_env
 
+ISOLATIONS = ("warm", "process")
 Started = Callable[["Job"], None]
 Finished = Callable[["Job", dict], None]
 LOG_TAIL = 4000
@@ -36,6 +43,8 @@ class Job:
     label: str
     values: dict = field(default_factory=dict)
     started: float = 0.0  # time.monotonic() when it started (or was submitted)
+    cost: float = 0.0  # estimated work (experiments.cost): the longest start first
+    group: str = ""  # compile key: jobs of one group share a warm worker's compiled kernels
 
 
 def cpu_count() -> int:
@@ -48,23 +57,6 @@ def cpu_count() -> int:
 def threads_per_point(jobs: int, cpus: int | None = None) -> int:
     """Taichi threads for each of `jobs` points running at once: max(1, cpus // jobs)."""
     return max(1, (cpus or cpu_count()) // max(1, jobs))
-
-
-def worker_command(pdir: str | os.PathLike) -> list[str]:
-    return [sys.executable, "-m", "experiments.runner", str(pdir)]
-
-
-def worker_env(threads: int | None, parent: int | None = None) -> dict[str, str]:
-    env = dict(os.environ)
-    env["HDF5_USE_FILE_LOCKING"] = "FALSE"
-    env["PYTHONUNBUFFERED"] = "1"
-    if threads:
-        env["MPM_THREADS"] = str(int(threads))
-    if parent:
-        env["SWEEP_PARENT_PID"] = str(parent)  # the worker dies with its sweep (runner sets PDEATHSIG)
-    else:
-        env.pop("SWEEP_PARENT_PID", None)
-    return env
 
 
 def log_tail(pdir: Path, n: int = LOG_TAIL) -> str:
@@ -88,49 +80,139 @@ def record_crash(pdir: Path, message: str, wall_time: float) -> dict:
     return done
 
 
-def _exit_message(rc: int) -> str:
-    if rc < 0:
-        try:
-            name = signal.Signals(-rc).name
-        except ValueError:
-            name = str(-rc)
-        return f"worker process killed by signal {name}"
-    return f"worker process exited with code {rc} without recording a result"
+def timeout_message(seconds: float) -> str:
+    return f"failed (timeout): the point ran longer than --timeout {seconds:g} s; its worker was killed"
+
+
+def next_job(pending: list[Job], group: str | None) -> Job:
+    """Take the next job from `pending` (sorted longest first): the longest one, unless the worker's own
+    group (compiled kernels it holds) has one at least half as long."""
+    pick = 0
+    if group is not None:
+        for k, job in enumerate(pending):
+            if job.cost < 0.5 * pending[0].cost:
+                break
+            if job.group == group:
+                pick = k
+                break
+    return pending.pop(pick)
+
+
+def longest_first(jobs: list[Job]) -> list[Job]:
+    return sorted(jobs, key=lambda j: -j.cost)
 
 
 class LocalExecutor:
-    """Run up to `jobs` points at once as subprocesses of this process."""
+    """Run up to `jobs` points at once in worker processes of this process (see the module docstring)."""
 
     name = "local"
 
-    def __init__(self, jobs: int = 1, threads: int | None = None, poll: float = 0.05):
+    def __init__(self, jobs: int = 1, threads: int | None = None, poll: float = 0.05, *,
+                 isolation: str = "warm", timeout: float | None = None, max_points: int = DEFAULT_MAX_POINTS,
+                 max_memory: int = DEFAULT_MAX_MEMORY):
+        if isolation not in ISOLATIONS:
+            raise ValueError(f"isolation: must be one of {ISOLATIONS}, got {isolation!r}")
         self.jobs = max(1, int(jobs))
         self.threads = threads or threads_per_point(self.jobs)
         self.poll = poll
+        self.isolation, self.timeout = isolation, timeout
+        self.max_points, self.max_memory = max(1, int(max_points)), int(max_memory)
 
     def run(self, jobs: list[Job], started: Started, finished: Finished) -> None:
-        queue = deque(jobs)
+        if self.isolation == "process":
+            self._run_processes(longest_first(jobs), started, finished)
+        else:
+            self._run_warm(longest_first(jobs), started, finished)
+
+    def _timed_out(self, job: Job) -> bool:
+        return self.timeout is not None and time.monotonic() - job.started > self.timeout
+
+    def _run_warm(self, pending: list[Job], started: Started, finished: Finished) -> None:
+        slots: list[WarmWorker | None] = [None] * self.jobs
+        try:
+            while pending or any(w is not None and w.busy for w in slots):
+                for i, w in enumerate(slots):
+                    if pending and (w is None or not w.busy):
+                        if w is not None and w.returncode is not None:  # died while idle
+                            w.kill()
+                            w = None
+                        job = next_job(pending, w.group if w is not None else None)
+                        if w is None:
+                            w = slots[i] = WarmWorker(self.threads, job.dir / points.LOG)
+                        w.group = job.group
+                        w.send(job)
+                        started(job)
+                busy = [w for w in slots if w is not None and w.busy]
+                if busy:
+                    select.select(busy, [], [], self.poll)
+                for i, w in enumerate(slots):
+                    if w is not None and w.busy:
+                        slots[i] = self._check_worker(w, pending, finished)
+        finally:  # interrupted (or done): stop the workers; a held point stays unfinished
+            for w in slots:
+                if w is not None:
+                    w.terminate() if w.busy else w.close()
+
+    def _check_worker(self, w: WarmWorker, pending: list[Job], finished: Finished) -> WarmWorker | None:
+        """Look at a busy worker: finished, dead, timed out or still running. The worker, or None if gone."""
+        job = w.job
+        msg = w.reply()
+        if msg is None and w.returncode is not None:
+            msg = w.reply()  # it may have answered just before exiting
+        if msg is not None:
+            if msg.get("respawn"):  # needs another runtime (threads, arch, precision): a fresh worker
+                w.close()
+                pending.insert(0, job)
+                return None
+            done = points.read_done(job.dir) or record_crash(
+                job.dir, f"worker answered {msg.get('status')!r} without recording a result",
+                time.monotonic() - job.started)
+            finished(job, done)
+            if w.worn(self.max_points, self.max_memory):
+                w.close()
+                return None
+            return w
+        rc = w.returncode
+        if rc is not None:
+            w.kill()
+            done = points.read_done(job.dir) or record_crash(job.dir, exit_message(rc), time.monotonic() - job.started)
+            finished(job, done)
+            return None
+        if self._timed_out(job):
+            w.kill()
+            done = points.read_done(job.dir) or record_crash(job.dir, timeout_message(self.timeout),
+                                                             time.monotonic() - job.started)
+            finished(job, done)
+            return None
+        return w
+
+    def _run_processes(self, queue: list[Job], started: Started, finished: Finished) -> None:
+        queue = list(queue)
         running: dict[str, tuple[Job, subprocess.Popen, Any]] = {}
         env = worker_env(self.threads, parent=os.getpid())
         try:
             while queue or running:
                 while queue and len(running) < self.jobs:
-                    job = queue.popleft()
+                    job = queue.pop(0)
                     log = open(job.dir / points.LOG, "ab")
                     job.started = time.monotonic()
-                    proc = subprocess.Popen(worker_command(job.dir), stdout=log, stderr=subprocess.STDOUT,
+                    proc = subprocess.Popen(point_command(job.dir), stdout=log, stderr=subprocess.STDOUT,
                                             stdin=subprocess.DEVNULL, env=env)
                     running[job.key] = (job, proc, log)
                     started(job)
                 for key, (job, proc, log) in list(running.items()):
                     rc = proc.poll()
-                    if rc is None:
+                    if rc is None and self._timed_out(job):
+                        proc.kill()
+                        proc.wait()
+                        message = timeout_message(self.timeout)
+                    elif rc is None:
                         continue
+                    else:
+                        message = exit_message(rc)
                     log.close()
                     del running[key]
-                    done = points.read_done(job.dir)
-                    if done is None:
-                        done = record_crash(job.dir, _exit_message(rc), time.monotonic() - job.started)
+                    done = points.read_done(job.dir) or record_crash(job.dir, message, time.monotonic() - job.started)
                     finished(job, done)
                 if running:
                     time.sleep(self.poll)
@@ -147,34 +229,73 @@ class LocalExecutor:
 
 
 # ---------------------------------------------------------------------- dask
-def run_point_task(point_dir: str, threads: int | None = None) -> dict:
-    """A dask task: run the point in a subprocess on this worker and return its DONE record.
+_WARM: dict[int | None, WarmWorker] = {}  # on a Dask worker: one warm engine process per thread count
+_WARM_LOCK = threading.Lock()
 
-    Raises if the subprocess ended without DONE, so that dask's `retries` runs it again (the runner
-    cleans what the failed attempt left and redoes the point).
+
+def _dask_threads(threads: int | None) -> int:
+    if threads is not None:
+        return threads
+    try:
+        from distributed import get_worker
+
+        per_worker = int(get_worker().state.nthreads)
+    except Exception:
+        per_worker = 1
+    return threads_per_point(per_worker)
+
+
+def _run_on_warm(pdir: Path, threads: int, max_points: int, max_memory: int) -> tuple[dict | None, str]:
+    """Run the point in this Dask worker's warm engine process; (DONE record or None, why not)."""
+    with _WARM_LOCK:
+        for _ in range(2):  # a second try when the worker asked for a fresh runtime
+            w = _WARM.get(threads)
+            if w is None or w.returncode is not None:
+                w = _WARM[threads] = WarmWorker(threads, pdir / points.LOG, own_thread=True)
+            w.send(Job(key=pdir.name, dir=pdir, label=pdir.name))
+            msg = None
+            while msg is None and w.returncode is None:
+                msg = w.reply(timeout=0.5)
+            msg = msg or w.reply()
+            if msg is None:
+                rc = w.returncode
+                w.kill()
+                del _WARM[threads]
+                return points.read_done(pdir), exit_message(rc)
+            if msg.get("respawn") or w.worn(max_points, max_memory):
+                w.close()
+                del _WARM[threads]
+            if not msg.get("respawn"):
+                return points.read_done(pdir), f"worker answered {msg.get('status')!r} without recording a result"
+    return None, "no worker could take the point"
+
+
+def run_point_task(point_dir: str, threads: int | None = None, isolation: str = "warm",
+                   max_points: int = DEFAULT_MAX_POINTS, max_memory: int = DEFAULT_MAX_MEMORY) -> dict:
+    """A dask task: run the point on this worker (in its warm engine process, or a fresh subprocess with
+    isolation "process") and return its DONE record.
+
+    Raises if the point ended without DONE, so that dask's `retries` runs it again (the worker cleans what
+    the failed attempt left and redoes the point).
     """
     pdir = Path(point_dir)
     done = points.read_done(pdir)
     if done is not None:
         return done
-    if threads is None:
-        try:
-            from distributed import get_worker
-
-            per_worker = int(get_worker().state.nthreads)
-        except Exception:
-            per_worker = 1
-        threads = threads_per_point(per_worker)
-    with open(pdir / points.LOG, "ab") as log:
-        rc = subprocess.call(worker_command(pdir), stdout=log, stderr=subprocess.STDOUT,
-                             stdin=subprocess.DEVNULL, env=worker_env(threads, parent=os.getpid()))
-    done = points.read_done(pdir)
-    if done is None and rc == 3:  # another process holds the point: wait for it to finish
+    threads = _dask_threads(threads)
+    if isolation == "warm":
+        done, why = _run_on_warm(pdir, threads, max_points, max_memory)
+    else:
+        with open(pdir / points.LOG, "ab") as log:
+            rc = subprocess.call(point_command(pdir), stdout=log, stderr=subprocess.STDOUT,
+                                 stdin=subprocess.DEVNULL, env=worker_env(threads, parent=os.getpid()))
+        done, why = points.read_done(pdir), exit_message(rc)
+    if done is None and os.path.exists(pdir / points.LOCK):  # another process holds the point: wait for it
         with open(pdir / points.LOCK, "a+") as fh:
             fcntl.flock(fh, fcntl.LOCK_EX)
         done = points.read_done(pdir)
     if done is None:
-        raise RuntimeError(f"{pdir.name}: {_exit_message(rc)}")
+        raise RuntimeError(f"{pdir.name}: {why}")
     return done
 
 
@@ -184,11 +305,14 @@ class DaskExecutor:
 
     name = "dask"
 
-    def __init__(self, jobs: int = 1, address: str | None = None, retries: int = 2, threads: int | None = None):
+    def __init__(self, jobs: int = 1, address: str | None = None, retries: int = 2, threads: int | None = None,
+                 *, isolation: str = "warm", max_points: int = DEFAULT_MAX_POINTS,
+                 max_memory: int = DEFAULT_MAX_MEMORY):
         self.jobs = max(1, int(jobs))
         self.address = address
         self.retries = retries
         self.threads = threads if threads is not None else (None if address else threads_per_point(self.jobs))
+        self.isolation, self.max_points, self.max_memory = isolation, max_points, max_memory
 
     def _client(self):
         from distributed import Client, LocalCluster
@@ -206,10 +330,11 @@ class DaskExecutor:
         tag = uuid.uuid4().hex[:8]
         try:
             futures, jobs_by_key = [], {}
-            for job in jobs:
+            for k, job in enumerate(longest_first(jobs)):
                 job.started = time.monotonic()
-                fut = client.submit(run_point_task, str(job.dir.resolve()), self.threads, key=f"point-{job.key}-{tag}",
-                                    retries=self.retries, pure=False)
+                fut = client.submit(run_point_task, str(job.dir.resolve()), self.threads, self.isolation,
+                                    self.max_points, self.max_memory, key=f"point-{job.key}-{tag}",
+                                    retries=self.retries, pure=False, priority=-k)
                 futures.append(fut)
                 jobs_by_key[fut.key] = job
                 started(job)
@@ -228,9 +353,11 @@ class DaskExecutor:
                 cluster.close()
 
 
-def make_executor(kind: str, jobs: int, address: str | None = None) -> LocalExecutor | DaskExecutor:
+def make_executor(kind: str, jobs: int, address: str | None = None, **options: Any) -> LocalExecutor | DaskExecutor:
+    """`options`: threads, isolation, timeout (local only), max_points, max_memory."""
     if kind == "local":
-        return LocalExecutor(jobs)
+        return LocalExecutor(jobs, **options)
     if kind == "dask":
-        return DaskExecutor(jobs, address=address)
+        options.pop("timeout", None)
+        return DaskExecutor(jobs, address=address, **options)
     raise ValueError(f"unknown executor {kind!r}")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import time
 from typing import Any
 
 from rich.console import Console
@@ -77,6 +78,33 @@ class SweepProgress:
             f"{styled(status)}  {escape(job.label)}  [dim]{fmt(wall)} s[/]  {escape('  '.join(parts))}"
             + (f"  [dim]{escape(msg)}[/]" if msg else ""), highlight=False, soft_wrap=True)
         self.progress.advance(self.task)
+
+
+class SweepClock:
+    """Where a sweep's time went: `add(done)` per finished point, `line()` at the end."""
+
+    def __init__(self, jobs: int):
+        self.jobs, self.t0 = max(1, int(jobs)), time.monotonic()
+        self.points, self.stepping, self.point_wall = 0, 0.0, 0.0
+
+    def add(self, done: dict) -> None:
+        self.points += 1
+        self.stepping += float(done.get("step_time") or 0.0)
+        self.point_wall += float(done.get("wall_time") or 0.0)
+
+    def summary(self) -> dict:
+        """wall (s), stepping share of jobs x wall, overhead per point (s): (jobs x wall - stepping) / points."""
+        wall = time.monotonic() - self.t0
+        slots = self.jobs * wall
+        return {"wall": wall, "jobs": self.jobs, "points": self.points, "stepping": self.stepping,
+                "stepping_share": self.stepping / slots if slots > 0 else math.nan,
+                "overhead_per_point": (slots - self.stepping) / self.points if self.points else math.nan}
+
+    def line(self) -> str:
+        s = self.summary()
+        return (f"time: {s['wall']:.1f} s wall for {s['points']} points on {s['jobs']} job(s); "
+                f"stepping {100 * s['stepping_share']:.0f} % (sum of step_time / (jobs x wall)); "
+                f"overhead {s['overhead_per_point']:.2f} s per point")
 
 
 def final_table(df: Any, aliases: list[str], metric_cols: list[str], console: Console, title: str = "") -> None:

@@ -24,7 +24,7 @@ from .errors import ConfigError
 REFERENCE_DIR = Path(__file__).resolve().parents[1] / "results" / "reference"
 TOLERANCE_FILE = "tolerances.yaml"
 KEEP = ("status",)
-DROP = ("wall_time", "substeps", "point", "message", "diverged_time")
+DROP = ("wall_time", "step_time", "substeps", "point", "message", "diverged_time")
 
 
 @dataclass

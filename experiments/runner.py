@@ -1,4 +1,4 @@
-"""Run one scene into `run.nc`, and the sweep point worker (`python -m experiments.runner POINT_DIR`).
+"""Run one scene into `run.nc` (the sweep's point workers are in `experiments.worker`).
 
 `run_scene(spec, out_dir)` is shared by `sweep scene` and the sweep workers:
 
@@ -6,17 +6,13 @@
     outcome.status      # "ok" | "diverged" | "failed" | "interrupted"
     outcome.run_path    # out/run.nc
 
-A point worker reads `POINT_DIR/config.json`, runs it with `run_scene`, computes its metrics and writes
-`metrics.json`, `provenance.json`, `error.txt` (failures) and, last, the `DONE` marker. It runs in its own
-process because Taichi has one runtime per process.
+`recompute_metrics(point_dir)` evaluates a finished point's metrics again on its stored run.
 """
 
 from __future__ import annotations
 
-import fcntl
 import json
 import os
-import sys
 import time
 import traceback
 from collections.abc import Callable, Iterable, Mapping
@@ -26,9 +22,8 @@ from typing import Any
 
 from . import points
 from .errors import ConfigError
-from .provenance import collect as collect_provenance
 from .provenance import now
-from .storage import RUN_FILE, Record, RunWriter, open_run_file, write_json_atomic, write_text_atomic
+from .storage import RUN_FILE, Record, RunWriter, open_run_file, write_json_atomic
 
 OK, DIVERGED, FAILED, INTERRUPTED = "ok", "diverged", "failed", "interrupted"
 
@@ -125,67 +120,6 @@ def run_scene(spec: Any, out_dir: str | os.PathLike, *, record: Record | Mapping
     return outcome
 
 
-# ---------------------------------------------------------------------- point worker
-class PointBusy(RuntimeError):
-    """Another process holds the point's lock."""
-
-
-def _lock(pdir: Path):
-    fh = open(pdir / points.LOCK, "a+")
-    try:
-        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        fh.close()
-        raise PointBusy(f"{pdir} is being run by another process") from None
-    return fh
-
-
-def run_point(point_dir: str | os.PathLike) -> dict:
-    """Run the point in `point_dir` unless it is already DONE; return its DONE record."""
-    pdir = Path(point_dir)
-    done = points.read_done(pdir)
-    if done is not None:
-        return done
-    lock = _lock(pdir)
-    try:
-        done = points.read_done(pdir)  # finished while we waited for the lock
-        if done is not None:
-            return done
-        points.clean_outputs(pdir)
-        return _run_locked(pdir)
-    finally:
-        lock.close()
-
-
-def _run_locked(pdir: Path) -> dict:
-    cfg = json.loads((pdir / points.CONFIG).read_text())
-    threads = cfg.get("threads") or (int(os.environ["MPM_THREADS"]) if os.environ.get("MPM_THREADS") else None)
-    arch = cfg.get("arch", "cpu")
-    start = now()
-    try:
-        from .scene_bridge import load_scene
-
-        spec = load_scene(cfg["scene"], file=cfg.get("scene_file"))
-        outcome = run_scene(spec, pdir, record=cfg.get("record"), threads=threads, arch=arch,
-                            metrics=cfg.get("metrics") or ())
-    except Exception as err:  # scene did not load or build: record it as a failed point
-        outcome = RunOutcome(status=FAILED, run_path=None, wall_time=0.0, substeps=0,
-                             message=f"{type(err).__name__}: {err}", traceback=traceback.format_exc(),
-                             start_time=start, end_time=now())
-    summary = {"status": outcome.status, "wall_time": outcome.wall_time, "substeps": outcome.substeps,
-               "frames": outcome.frames, "message": outcome.message, "divergence": outcome.divergence}
-    write_json_atomic(pdir / points.METRICS, {**summary, "point": cfg.get("point", {}),
-                                              "metrics": outcome.metrics})
-    write_json_atomic(pdir / points.PROVENANCE, collect_provenance(
-        arch=arch, threads=threads, start=outcome.start_time or start, end=outcome.end_time or now(),
-        wall_time=outcome.wall_time, substeps=outcome.substeps, point=cfg.get("key")))
-    if outcome.status == FAILED:
-        write_text_atomic(pdir / points.ERROR, f"{outcome.message}\n\n{outcome.traceback}")
-    done = {**summary, "key": cfg.get("key"), "finished": now()}
-    points.write_done(pdir, done)
-    return done
-
-
 def recompute_metrics(pdir: str | os.PathLike) -> bool:
     """Evaluate the point's metric specs again on its stored run.nc (after a metric function changed) and
     rewrite metrics.json atomically; the simulation is not rerun. False if the point has no ok run."""
@@ -202,39 +136,3 @@ def recompute_metrics(pdir: str | os.PathLike) -> bool:
     record["metrics"] = values
     write_json_atomic(pdir / points.METRICS, record)
     return True
-
-
-def _die_with_parent() -> None:
-    """With $SWEEP_PARENT_PID set (by the executors), get SIGKILL when the launching process dies, so a
-    killed sweep leaves no orphan worker behind to race its resumed self (Linux only)."""
-    parent = os.environ.get("SWEEP_PARENT_PID")
-    if not parent or not sys.platform.startswith("linux"):
-        return
-    try:
-        import ctypes
-        import signal
-
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        return
-    if os.getppid() != int(parent):  # the parent died before prctl took effect
-        os._exit(1)
-
-
-def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    _die_with_parent()
-    if len(argv) != 1:
-        print("usage: python -m experiments.runner POINT_DIR", file=sys.stderr)
-        return 2
-    try:
-        done = run_point(argv[0])
-    except PointBusy as err:
-        print(f"runner: {err}", file=sys.stderr)
-        return 3
-    print(f"runner: {argv[0]}: {done['status']} in {done['wall_time']:.2f} s", file=sys.stderr)
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

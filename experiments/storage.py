@@ -291,7 +291,8 @@ class RunWriter:
         v = self.f.variables
         for key in rows[0]:
             block = np.stack([np.asarray(r[key], dtype=np.float64) for r in rows])
-            v[key][i0:i0 + n] = block.reshape((n, *v[key].shape[1:]))
+            ds = v[key]._h5ds  # h5py directly: h5netcdf's shape of an unlimited dimension scans every variable
+            ds[i0:i0 + n] = block.reshape((n, *ds.shape[1:]))
         self.n_frames += n
 
     def _snapshot(self, frame: Any, sim: Any) -> None:

@@ -25,7 +25,7 @@ METRICS_NC = "metrics.nc"
 OK, DIVERGED, EXPECTED, FAILED, PENDING, RUNNING = "ok", "diverged", "diverged (expected)", "failed", "pending", \
     "running"
 BAD = (FAILED, DIVERGED)  # statuses that make `sweep run` exit 1
-FIXED = ("status", "wall_time", "substeps")
+FIXED = ("status", "wall_time", "step_time", "substeps")
 TRAILING = ("diverged_check", "diverged_time", "point", "message")
 
 
@@ -68,7 +68,8 @@ def _scalar(v: Any) -> Any:
 
 
 def point_rows(sweep_dir: str | os.PathLike, meta: dict | None = None) -> list[dict]:
-    """One dict per planned point: aliases, status, wall_time (s), substeps, metrics, divergence, key, message."""
+    """One dict per planned point: aliases, status, wall_time (s), step_time (s), substeps, metrics, divergence,
+    key, message."""
     sweep_dir = Path(sweep_dir)
     meta = meta or load_meta(sweep_dir)
     rows = []
@@ -78,6 +79,7 @@ def point_rows(sweep_dir: str | os.PathLike, meta: dict | None = None) -> list[d
         row: dict[str, Any] = {a: _scalar(p["values"].get(a)) for a in meta["aliases"]}
         row["status"] = final_status(done, p.get("expected_divergence", False), pdir)
         row["wall_time"] = float(done["wall_time"]) if done and done.get("wall_time") is not None else math.nan
+        row["step_time"] = float(done["step_time"]) if done and done.get("step_time") is not None else math.nan
         row["substeps"] = int(done["substeps"]) if done and done.get("substeps") is not None else None
         mvals: dict[str, float] = {}
         if done is not None:
@@ -172,7 +174,7 @@ def dataset(sweep_dir: str | os.PathLike, meta: dict | None = None, df=None):
                                     attrs={"units": d["units"].get(a, "unknown"), "long_name": f"sweep axis {a}"})
     specs = meta.get("metrics", [])
     metric_cols = [c for c in df.columns if c not in (*meta["aliases"], *FIXED, *TRAILING)]
-    data = {c: np.full(shape, np.nan) for c in [*metric_cols, "wall_time", "substeps", "diverged_time"]}
+    data = {c: np.full(shape, np.nan) for c in [*metric_cols, "wall_time", "step_time", "substeps", "diverged_time"]}
     status = np.full(shape, PENDING, dtype=object)
     key = np.full(shape, "", dtype=object)
     for p, (_, row) in zip(meta["points"], df.iterrows(), strict=True):
@@ -188,6 +190,8 @@ def dataset(sweep_dir: str | os.PathLike, meta: dict | None = None, df=None):
                                                               "long_name": f"metric {c}"})
     variables["wall_time"] = xr.Variable(dim_names, data["wall_time"],
                                          attrs={"units": "s", "long_name": "wall time of the point's run"})
+    variables["step_time"] = xr.Variable(dim_names, data["step_time"],
+                                         attrs={"units": "s", "long_name": "wall time spent stepping (substeps)"})
     variables["substeps"] = xr.Variable(dim_names, data["substeps"],
                                         attrs={"units": "1", "long_name": "substeps taken"})
     variables["diverged_time"] = xr.Variable(dim_names, data["diverged_time"],

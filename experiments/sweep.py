@@ -20,12 +20,14 @@ from rich.markup import escape
 
 from . import points
 from .config import Plan, select
+from .cost import compile_key, estimate
 from .errors import ConfigError
-from .executors import Job, make_executor
-from .progress import SweepProgress, final_table, make_console
+from .executors import Job, cpu_count, make_executor
+from .progress import SweepClock, SweepProgress, final_table, make_console
 from .provenance import now
 from .storage import write_json_atomic
 from .summary import BAD, SWEEP_FILE, final_status, load_meta, table, write_summary
+from .warm import DEFAULT_MAX_MEMORY, DEFAULT_MAX_POINTS
 
 LOCK = ".sweep.lock"
 
@@ -40,6 +42,11 @@ def _lock(out: Path):
     return fh
 
 
+def _finished(pdir: Path, retry_failed: bool) -> bool:
+    done = points.read_done(pdir)
+    return done is not None and not (retry_failed and done.get("status") in ("failed", "diverged"))
+
+
 def point_config(plan: Plan, p: Any, threads: int | None, arch: str = "cpu") -> dict:
     """What a point worker needs (config.json): the resolved scene, record, metrics, threads."""
     return {"key": p.key, "experiment": plan.name, "point": p.values, "label": p.label, "scene": p.scene,
@@ -47,14 +54,27 @@ def point_config(plan: Plan, p: Any, threads: int | None, arch: str = "cpu") -> 
             "threads": threads}
 
 
-def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int = 1, executor: str = "local",
+def default_jobs(n_points: int, cpus: int | None = None) -> int:
+    """Points run at once by default: one per core (at most one per point). Measured on 2 cores: two points
+    with one Taichi thread each finish a sweep faster than one point at a time on two threads (the
+    benchmark in benchmarks/sweep_overhead.py)."""
+    return max(1, min(cpus or cpu_count(), n_points))
+
+
+def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int | None = None, executor: str = "local",
               address: str | None = None, only: Mapping[str, Any] | None = None, retry_failed: bool = False,
-              console: Console | None = None) -> int:
+              console: Console | None = None, threads: int | None = None, isolation: str = "warm",
+              timeout: float | None = None, max_points: int = DEFAULT_MAX_POINTS,
+              max_memory: int = DEFAULT_MAX_MEMORY) -> int:
     """Run the plan's unfinished points into `out`; 0 if every selected point ended ok (or diverged as
-    expected), else 1."""
+    expected), else 1. `jobs` (default: one per core, at most one per point) points run at once with
+    `threads` Taichi threads each (default: cores // jobs); see experiments.executors for the rest."""
     console = console or make_console()
-    if jobs < 1:
-        raise ConfigError(f"must be >= 1, got {jobs}", where="--jobs")
+    for name, value in (("--jobs", jobs), ("--threads", threads), ("--max-points", max_points)):
+        if value is not None and value < 1:
+            raise ConfigError(f"must be >= 1, got {value}", where=name)
+    if timeout is not None and timeout <= 0:
+        raise ConfigError(f"must be > 0 seconds, got {timeout}", where="--timeout")
     selected = select(plan, only or {})
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -62,40 +82,48 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int = 1, executor: st
     try:
         meta = {**plan.to_dict(), "updated": now()}
         write_json_atomic(out / SWEEP_FILE, meta)
-        ex = make_executor(executor, jobs, address)
-        todo, skipped = [], 0
-        for p in selected:
+        todo_points = [p for p in selected if not _finished(points.point_dir(out, p.key), retry_failed)]
+        skipped = len(selected) - len(todo_points)
+        chosen = "" if jobs else " (default: one per core)"
+        jobs = jobs or default_jobs(len(todo_points))
+        ex = make_executor(executor, jobs, address, threads=threads, isolation=isolation, timeout=timeout,
+                           max_points=max_points, max_memory=max_memory)
+        todo = []
+        for p in todo_points:
             pdir = points.point_dir(out, p.key)
-            done = points.read_done(pdir)
-            if done is not None and not (retry_failed and done.get("status") in ("failed", "diverged")):
-                skipped += 1
-                continue
             points.prepare(pdir, point_config(plan, p, ex.threads))
-            todo.append(Job(key=p.key, dir=pdir, label=p.label, values=p.values))
-        threads = f"{ex.threads} Taichi thread(s) each" if ex.threads else "threads set per worker"
+            est = estimate(p.scene)
+            todo.append(Job(key=p.key, dir=pdir, label=p.label, values=p.values, cost=est.work,
+                            group=compile_key(p.scene)))
+        n_threads = f"{ex.threads} Taichi thread(s) each" if ex.threads else "threads set per worker"
         console.print(f"[bold]{plan.name}[/]: {len(plan.points)} points, {len(selected)} selected, "
-                      f"{skipped} already done, {len(todo)} to run on {ex.name} ({jobs} at once, {threads}) "
-                      f"-> {out}", highlight=False, soft_wrap=True)
+                      f"{skipped} already done, {len(todo)} to run on {ex.name} ({jobs} at once{chosen}, "
+                      f"{n_threads}, {isolation} workers) -> {out}", highlight=False, soft_wrap=True)
         for w in plan.warnings:
             console.print(f"[yellow]scene warning:[/] {escape(w)}", highlight=False)
         expected = {p.key: p.expected for p in plan.points}
         metric_cols = [m.column for m in plan.experiment.metrics]
+        clock = SweepClock(jobs)
         if todo:
             with SweepProgress(len(todo), metric_cols, console) as prog:
-                ex.run(todo, prog.started,
-                       lambda job, done: prog.finished(job, done, final_status(done, expected[job.key]),
-                                                       expected[job.key]))
+                def finished(job: Job, done: dict) -> None:
+                    clock.add(done)
+                    prog.finished(job, done, final_status(done, expected[job.key]), expected[job.key])
+
+                ex.run(todo, prog.started, finished)
         write_summary(out, meta)
         df = table(out, load_meta(out))
         keys = {p.key for p in selected}
         df_sel = df[df["point"].isin(keys)]
-        cols = [c for c in df.columns if c not in (*plan.aliases, "status", "wall_time", "substeps",
+        cols = [c for c in df.columns if c not in (*plan.aliases, "status", "wall_time", "step_time", "substeps",
                                                    "diverged_check", "diverged_time", "point", "message")]
         final_table(df_sel, plan.aliases, cols[:6], console, title=f"{plan.name} ({out})")
         bad = df_sel[df_sel["status"].isin(BAD)]
         counts = df_sel["status"].value_counts().to_dict()
         console.print("  ".join(f"{k}: {v}" for k, v in counts.items()) + f"   summary: {out / 'summary.csv'}",
                       highlight=False)
+        if todo:
+            console.print(clock.line(), highlight=False, soft_wrap=True)
         return 1 if len(bad) else 0
     finally:
         lock.close()

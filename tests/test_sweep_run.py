@@ -32,7 +32,7 @@ def test_two_point_sweep(done_sweep):
     assert r.returncode == 0, r.stderr
     out = tmp / "results" / "tiny-sweep"
     df = pd.read_csv(out / "summary.csv")
-    assert list(df.columns[:6]) == ["E", "status", "wall_time", "substeps", "max_speed", "final_time"]
+    assert list(df.columns[:6]) == ["E", "status", "wall_time", "step_time", "substeps", "max_speed"]
     assert list(df["status"]) == ["ok", "ok"] and list(df["E"]) == [1e3, 2e3]
     assert (df["substeps"] == 50).all() and np.allclose(df["final_time"], 0.1)
     assert "ok" in r.stderr and "E=1000" in r.stderr  # one line per finished point, final table
@@ -109,8 +109,8 @@ def test_dask_executor_matches_local(done_sweep):
     tmp, f, _ = done_sweep
     r = sweep("run", f, "--jobs", "2", "--out", "dask", "--executor", "dask", cwd=tmp)
     assert r.returncode == 0, r.stderr
-    a = pd.read_csv(tmp / "results" / "tiny-sweep" / "summary.csv").drop(columns=["wall_time"])
-    b = pd.read_csv(tmp / "dask" / "summary.csv").drop(columns=["wall_time"])
+    a = pd.read_csv(tmp / "results" / "tiny-sweep" / "summary.csv").drop(columns=["wall_time", "step_time"])
+    b = pd.read_csv(tmp / "dask" / "summary.csv").drop(columns=["wall_time", "step_time"])
     pd.testing.assert_frame_equal(a, b)  # same points, statuses, bit-identical metrics (1 thread each)
     assert sorted(p.name for p in (tmp / "dask" / "points").iterdir()) == sorted(a["point"])
 

@@ -53,8 +53,8 @@ def test_summary_csv_and_metrics_nc(fake_sweep):
     plan, out = fake_sweep
     csv, nc = write_summary(out)
     df = pd.read_csv(csv)
-    assert list(df.columns) == ["E", "nu", "rho", "status", "wall_time", "substeps", "max_speed", "com.x", "com.y",
-                                "diverged_check", "diverged_time", "point", "message"]
+    assert list(df.columns) == ["E", "nu", "rho", "status", "wall_time", "step_time", "substeps", "max_speed",
+                                "com.x", "com.y", "diverged_check", "diverged_time", "point", "message"]
     assert list(df["status"]) == ["ok", "pending", "failed", "ok", "diverged", "diverged (expected)"]
     ds = xr.open_dataset(nc, engine="h5netcdf")
     assert dict(ds.sizes) == {"E": 3, "nu": 2}  # zip group: first alias is the dimension

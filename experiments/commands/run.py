@@ -5,14 +5,29 @@ from __future__ import annotations
 import argparse
 
 from ..errors import ConfigError
+from ..executors import ISOLATIONS
 from ..overrides import parse_sets
+from ..warm import DEFAULT_MAX_MEMORY, DEFAULT_MAX_POINTS
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("run", help="run an experiment sweep", description=__doc__)
     p.add_argument("config", help="experiment YAML file")
     p.add_argument("--out", metavar="DIR", help="results directory (default results/<name>[-<profile>])")
-    p.add_argument("--jobs", "-j", type=int, default=1, metavar="N", help="points run at once (default 1)")
+    p.add_argument("--jobs", "-j", type=int, default=None, metavar="N",
+                   help="points run at once (default: one per core, at most one per point)")
+    p.add_argument("--threads", type=int, default=None, metavar="T",
+                   help="Taichi threads per point (default: cores // jobs)")
+    p.add_argument("--isolation", choices=ISOLATIONS, default="warm",
+                   help="warm: long-lived workers run point after point with Taichi kept warm (default); "
+                        "process: one fresh process per point")
+    p.add_argument("--timeout", type=float, default=None, metavar="S",
+                   help="kill a point running longer than S seconds and record it failed (timeout)")
+    p.add_argument("--max-points", type=int, default=DEFAULT_MAX_POINTS, metavar="N",
+                   help=f"recycle a warm worker after N points (default {DEFAULT_MAX_POINTS})")
+    p.add_argument("--max-memory", type=float, default=DEFAULT_MAX_MEMORY / 2**20, metavar="MB",
+                   help=f"recycle a warm worker whose resident memory passed MB megabytes "
+                        f"(default {DEFAULT_MAX_MEMORY // 2**20})")
     p.add_argument("--profile", metavar="P", help="apply the experiment's profile P")
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="PATH=VALUE",
                    help="override an experiment key (scene.<path> for a scene key); repeatable")
@@ -32,9 +47,15 @@ def main(args: argparse.Namespace) -> int:
     executor = args.executor or ("dask" if args.address else "local")
     if args.address and executor != "dask":
         raise ConfigError("--address needs --executor dask", where="--address")
-    if args.jobs < 1:
-        raise ConfigError(f"must be >= 1, got {args.jobs}", where="--jobs")
+    for name, value in (("--jobs", args.jobs), ("--threads", args.threads), ("--max-points", args.max_points)):
+        if value is not None and value < 1:
+            raise ConfigError(f"must be >= 1, got {value}", where=name)
+    for name, value in (("--timeout", args.timeout), ("--max-memory", args.max_memory)):
+        if value is not None and not value > 0:
+            raise ConfigError(f"must be > 0, got {value}", where=name)
     only = {k: v for k, v in parse_sets([s for s in args.only]).items()} if args.only else {}
     plan = load_plan(args.config, profile=args.profile, sets=parse_sets(args.sets))
     return run_sweep(plan, args.out or plan.default_out(), jobs=args.jobs, executor=executor,
-                     address=args.address, only=only, retry_failed=args.retry_failed)
+                     address=args.address, only=only, retry_failed=args.retry_failed, threads=args.threads,
+                     isolation=args.isolation, timeout=args.timeout, max_points=args.max_points,
+                     max_memory=int(args.max_memory * 2**20))

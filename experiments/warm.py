@@ -1,0 +1,167 @@
+"""The supervisor's side of a worker process: its environment, how it ended, and `WarmWorker`, the handle on
+one long-lived `python -m experiments.worker --serve` (see experiments.worker for the protocol).
+
+    w = WarmWorker(threads=1, log=job.dir / "log.txt")
+    w.send(job)
+    reply = w.reply(timeout=0.2)    # {"dir", "status", "rss"} when the point finished, else None
+    w.returncode                    # not None once the process is gone (then the held job failed)
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import select
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+DEFAULT_MAX_POINTS = 100  # points a warm worker runs before it is recycled
+DEFAULT_MAX_MEMORY = 4 * 2**30  # bytes of resident memory past which a warm worker is recycled
+
+
+def worker_env(threads: int | None, parent: int | None = None) -> dict[str, str]:
+    env = dict(os.environ)
+    env["HDF5_USE_FILE_LOCKING"] = "FALSE"
+    env["PYTHONUNBUFFERED"] = "1"
+    if threads:
+        env["MPM_THREADS"] = str(int(threads))
+    if parent:
+        env["SWEEP_PARENT_PID"] = str(parent)  # the worker dies with its launcher (worker sets PDEATHSIG)
+    else:
+        env.pop("SWEEP_PARENT_PID", None)
+    return env
+
+
+def exit_message(rc: int) -> str:
+    if rc < 0:
+        try:
+            name = signal.Signals(-rc).name
+        except ValueError:
+            name = str(-rc)
+        return f"worker process killed by signal {name}"
+    return f"worker process exited with code {rc} without recording a result"
+
+
+def point_command(pdir: str | os.PathLike) -> list[str]:
+    """One fresh process for one point (`--isolation process`)."""
+    return [sys.executable, "-m", "experiments.worker", str(pdir)]
+
+
+class WarmWorker:
+    """One warm worker process running one point at a time. With `own_thread`, the process is started from a
+    thread that lives as long as it does (PDEATHSIG fires when the *thread* that forked a child ends, and a
+    Dask task's thread may end before the worker should)."""
+
+    def __init__(self, threads: int | None, log: Path, *, own_thread: bool = False):
+        self.threads = threads
+        self.job: Any = None
+        self.points = 0
+        self.group: Any = None
+        self.rss = 0
+        self._buf = b""
+        read_fd, write_fd = os.pipe()
+        env = worker_env(threads, parent=os.getpid())
+        env["SWEEP_REPLY_FD"] = str(write_fd)
+        cmd = [sys.executable, "-m", "experiments.worker", "--serve"]
+        with open(log, "ab") as out:
+            kw = dict(stdin=subprocess.PIPE, stdout=out, stderr=subprocess.STDOUT, env=env, pass_fds=(write_fd,))
+            if own_thread:
+                ready: list = []
+                started = threading.Event()
+
+                def hold() -> None:
+                    proc = subprocess.Popen(cmd, **kw)
+                    ready.append(proc)
+                    started.set()
+                    proc.wait()
+
+                threading.Thread(target=hold, daemon=True, name="warm-worker").start()
+                started.wait()
+                self.proc = ready[0]
+            else:
+                self.proc = subprocess.Popen(cmd, **kw)
+        os.close(write_fd)
+        self._fd = read_fd
+        os.set_blocking(read_fd, False)
+
+    @property
+    def returncode(self) -> int | None:
+        return self.proc.poll()
+
+    @property
+    def busy(self) -> bool:
+        return self.job is not None
+
+    def fileno(self) -> int:
+        return self._fd
+
+    def send(self, job: Any) -> None:
+        self.job = job
+        job.started = time.monotonic()
+        self.proc.stdin.write(f"{Path(job.dir).resolve()}\n".encode())
+        self.proc.stdin.flush()
+
+    def reply(self, timeout: float = 0.0) -> dict | None:
+        """The worker's answer for the held job, if it has come (waits up to `timeout` s)."""
+        if b"\n" not in self._buf:
+            if timeout > 0:
+                select.select([self._fd], [], [], timeout)
+            try:
+                chunk = os.read(self._fd, 65536)
+            except BlockingIOError:
+                chunk = None
+            if chunk:
+                self._buf += chunk
+        if b"\n" not in self._buf:
+            return None
+        line, self._buf = self._buf.split(b"\n", 1)
+        msg = json.loads(line)
+        self.job = None
+        self.points += 1
+        self.rss = int(msg.get("rss") or 0)
+        return msg
+
+    def worn(self, max_points: int, max_memory: int) -> bool:
+        """Due for recycling: ran `max_points` points or grew past `max_memory` bytes."""
+        return self.points >= max_points or self.rss > max_memory
+
+    def close(self, timeout: float = 10.0) -> None:
+        """Let it exit (stdin closed); kill it if it does not within `timeout` s."""
+        try:
+            self.proc.stdin.close()
+        except OSError:
+            pass
+        try:
+            self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.kill()
+        self._close_fd()
+
+    def terminate(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.terminate()
+        try:
+            self.proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            self.kill()
+        self._close_fd()
+
+    def kill(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+        self.proc.wait()
+        self._close_fd()
+
+    def _close_fd(self) -> None:
+        if self._fd >= 0:
+            os.close(self._fd)
+            self._fd = -1
+        try:
+            self.proc.stdin.close()
+        except OSError:
+            pass

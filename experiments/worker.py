@@ -1,0 +1,229 @@
+"""Sweep point workers.
+
+    python -m experiments.worker POINT_DIR     # run one point in this process (`--isolation process`)
+    python -m experiments.worker --serve       # a warm worker: point after point, Taichi kept warm
+
+A point reads `POINT_DIR/config.json`, runs it with `run_scene`, computes its metrics and writes
+`metrics.json`, `provenance.json`, `error.txt` (failures) and, last, the `DONE` marker, holding the point's
+lock throughout.
+
+A warm worker reads point directories from stdin, one per line, and runs them one at a time in the same
+process, so the imports, the Taichi runtime and the solver cache (fields and compiled kernels) stay warm.
+While a point runs, the process's stdout and stderr (Taichi's C++ output included) go to that point's
+`log.txt`. After each point it answers on the file descriptor `$SWEEP_REPLY_FD` with one JSON line:
+`{"dir": ..., "status": ..., "rss": bytes}`; `{"dir": ..., "respawn": true}` (then it exits without touching
+the point) when the point needs a Taichi runtime this process cannot switch to (another thread count,
+arch or precision): the supervisor starts a fresh worker for it.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import json
+import os
+import sys
+import time
+import traceback
+from contextlib import contextmanager
+from pathlib import Path
+
+from . import points
+from .provenance import collect as collect_provenance
+from .provenance import now
+from .runner import FAILED, RunOutcome, run_scene
+from .storage import write_json_atomic, write_text_atomic
+
+EXIT_BUSY = 3  # another process holds the point's lock
+
+
+class PointBusy(RuntimeError):
+    """Another process holds the point's lock."""
+
+
+def _lock(pdir: Path):
+    fh = open(pdir / points.LOCK, "a+")
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        fh.close()
+        raise PointBusy(f"{pdir} is being run by another process") from None
+    return fh
+
+
+def run_point(point_dir: str | os.PathLike) -> dict:
+    """Run the point in `point_dir` unless it is already DONE; return its DONE record."""
+    pdir = Path(point_dir)
+    done = points.read_done(pdir)
+    if done is not None:
+        return done
+    lock = _lock(pdir)
+    try:
+        done = points.read_done(pdir)  # finished while we waited for the lock
+        if done is not None:
+            return done
+        points.clean_outputs(pdir)
+        return _run_locked(pdir)
+    finally:
+        lock.close()
+
+
+def point_threads(cfg: dict) -> int | None:
+    """The Taichi thread count a point asks for (its config, else $MPM_THREADS, else None: all cores)."""
+    return cfg.get("threads") or (int(os.environ["MPM_THREADS"]) if os.environ.get("MPM_THREADS") else None)
+
+
+def _run_locked(pdir: Path) -> dict:
+    cfg = json.loads((pdir / points.CONFIG).read_text())
+    threads = point_threads(cfg)
+    arch = cfg.get("arch", "cpu")
+    start = now()
+    stepping = [0.0]
+
+    def count_stepping(frame) -> None:
+        stepping[0] += frame.stats.wall
+
+    try:
+        from .scene_bridge import load_scene
+
+        spec = load_scene(cfg["scene"], file=cfg.get("scene_file"))
+        outcome = run_scene(spec, pdir, record=cfg.get("record"), threads=threads, arch=arch,
+                            metrics=cfg.get("metrics") or (), progress=count_stepping)
+    except Exception as err:  # scene did not load or build: record it as a failed point
+        outcome = RunOutcome(status=FAILED, run_path=None, wall_time=0.0, substeps=0,
+                             message=f"{type(err).__name__}: {err}", traceback=traceback.format_exc(),
+                             start_time=start, end_time=now())
+    summary = {"status": outcome.status, "wall_time": outcome.wall_time, "step_time": stepping[0],
+               "substeps": outcome.substeps, "frames": outcome.frames, "message": outcome.message,
+               "divergence": outcome.divergence}
+    write_json_atomic(pdir / points.METRICS, {**summary, "point": cfg.get("point", {}),
+                                              "metrics": outcome.metrics})
+    write_json_atomic(pdir / points.PROVENANCE, collect_provenance(
+        arch=arch, threads=threads, start=outcome.start_time or start, end=outcome.end_time or now(),
+        wall_time=outcome.wall_time, substeps=outcome.substeps, point=cfg.get("key")))
+    if outcome.status == FAILED:
+        write_text_atomic(pdir / points.ERROR, f"{outcome.message}\n\n{outcome.traceback}")
+    done = {**summary, "key": cfg.get("key"), "finished": now()}
+    points.write_done(pdir, done)
+    return done
+
+
+def _die_with_parent() -> None:
+    """With $SWEEP_PARENT_PID set (by the executors), get SIGKILL when the launching process dies, so a
+    killed sweep leaves no orphan worker behind to race its resumed self (Linux only)."""
+    parent = os.environ.get("SWEEP_PARENT_PID")
+    if not parent or not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+        import signal
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return
+    if os.getppid() != int(parent):  # the parent died before prctl took effect
+        os._exit(1)
+
+
+# ---------------------------------------------------------------------- warm worker
+def fits_runtime(cfg: dict) -> bool:
+    """Whether this process's Taichi runtime (if started) can run the point: same arch, threads, precision."""
+    from engine import runtime
+
+    have = runtime.info()
+    if not have:
+        return True
+    precision = ((cfg.get("scene") or {}).get("numerics") or {}).get("precision", "f32")
+    threads = point_threads(cfg)
+    return (have["arch"] == cfg.get("arch", "cpu") and have["precision"] == precision
+            and (threads is None or have["threads"] == threads))
+
+
+def resident_bytes() -> int:
+    """Resident set size of this process (bytes)."""
+    try:
+        with open("/proc/self/statm") as fh:
+            return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, IndexError):  # pragma: no cover - not Linux
+        import resource
+
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+
+
+@contextmanager
+def output_to(path: Path):
+    """Send this process's fds 1 and 2 to `path` (appending), then to /dev/null again."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+    os.dup2(fd, 1)
+    os.dup2(fd, 2)
+    os.close(fd)
+    try:
+        yield
+    finally:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, 1)
+        os.dup2(null, 2)
+        os.close(null)
+
+
+def _warm_up() -> None:
+    """Import what every point needs before the first one arrives (the runtime starts with that point)."""
+    import engine  # noqa: F401
+
+    from . import metrics, scene_bridge  # noqa: F401
+    from .scene import load_scene  # noqa: F401
+
+
+def serve(commands=None, reply_fd: int | None = None) -> int:
+    """The warm worker loop: one point directory per line of `commands` (stdin), one JSON reply line each."""
+    commands = commands if commands is not None else sys.stdin
+    reply_fd = int(os.environ["SWEEP_REPLY_FD"]) if reply_fd is None else reply_fd
+    reply = os.fdopen(reply_fd, "w", buffering=1)
+    _warm_up()
+    for line in iter(commands.readline, ""):
+        pdir = Path(line.strip())
+        if not line.strip():
+            continue
+        try:
+            cfg = json.loads((pdir / points.CONFIG).read_text())
+        except (OSError, json.JSONDecodeError):
+            cfg = {}
+        if not fits_runtime(cfg):
+            reply.write(json.dumps({"dir": str(pdir), "respawn": True}) + "\n")
+            return 0
+        t0 = time.perf_counter()
+        with output_to(pdir / points.LOG):
+            try:
+                done = run_point(pdir)
+                print(f"worker {os.getpid()}: {pdir.name}: {done['status']} in {done['wall_time']:.2f} s",
+                      file=sys.stderr)
+            except PointBusy as err:
+                print(f"worker: {err}", file=sys.stderr)
+                done = {"status": "busy"}
+        reply.write(json.dumps({"dir": str(pdir), "status": done.get("status"), "rss": resident_bytes(),
+                                "seconds": time.perf_counter() - t0}) + "\n")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    _die_with_parent()
+    if argv == ["--serve"]:
+        return serve()
+    if len(argv) != 1 or argv[0].startswith("-"):
+        print("usage: python -m experiments.worker POINT_DIR | --serve", file=sys.stderr)
+        return 2
+    try:
+        done = run_point(argv[0])
+    except PointBusy as err:
+        print(f"worker: {err}", file=sys.stderr)
+        return EXIT_BUSY
+    print(f"worker: {argv[0]}: {done['status']} in {done['wall_time']:.2f} s", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
