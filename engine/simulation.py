@@ -19,7 +19,7 @@ from .errors import SimulationDiverged
 from .materials import Kind
 from .particles import Emitter, ParticleSet
 from .settings import Domain, Numerics, TimeStepping, Walls
-from .solver import CI, DI, SLAB_WIDTH, Sizes, Structure, get_solver, slab_budget
+from .solver import CI, DI, FRAME_BLOCK, SLAB_WIDTH, Sizes, Structure, get_solver, slab_budget
 
 MASS_MODELS = ("consistent", "legacy")
 GRADV_LIMIT = 0.2  # dt <= 0.2 / |grad v| (Sun, Shinar, Schroeder 2020)
@@ -243,8 +243,9 @@ class Simulation:
         if self._travel + 2.0 * v * dt / dx > slab_budget(self.numerics.stencil) or unbinned > 0.1 * self.n_active:
             self._rebin()
 
-    def advance(self, t_end: float) -> StepStats:
-        """Step until time t_end (s). Raises SimulationDiverged when a check fails."""
+    def advance(self, t_end: float, *, final_check: bool = True) -> StepStats:
+        """Step until time t_end (s). Raises SimulationDiverged when a check fails (the checks of the last
+        substep are left to the caller with `final_check=False`, as `frames` does on the device)."""
         s, tc, dx = self.solver, self.time_cfg, self.domain.dx
         stats = StepStats()
         t0 = time.perf_counter()
@@ -263,77 +264,130 @@ class Simulation:
             if self.step_count % tc.check_every == 0:
                 self._check(stats)
         stats.wall = time.perf_counter() - t0
-        self._check(stats)
+        if final_check:
+            self._check(stats)
         return stats
 
-    def frames(self, duration: float, fps: float) -> Iterator[Frame]:
-        """Yield frame 0 (the initial state) and one frame every 1/fps s up to `duration`."""
+    def frames(self, duration: float, fps: float, *, sync_every: int = 1) -> Iterator[Frame]:
+        """Yield frame 0 (the initial state) and one frame every 1/fps s up to `duration`.
+
+        The checks and diagnostics of each frame run in one kernel into a device-side buffer that is pulled
+        once per block of frames, so frames come in bursts: while a frame is handled the particle fields
+        (`particles()`) are at that frame only for the frames whose index is a multiple of `sync_every` and
+        the last one (sync_every=1: every frame). A failed check is raised after the frames before it, with
+        the time, step and particle of the frame where it failed."""
         n = int(round(duration * fps))
+        sync_every = max(1, int(sync_every))
         yield Frame(0, self.t, StepStats(), self.diagnostics())
+        pending: list[tuple[int, float, int, StepStats, float]] = []
         for i in range(1, n + 1):
-            stats = self.advance(i / fps)
-            diag = self.diagnostics()
-            self._check_energy(diag, stats)
-            yield Frame(i, self.t, stats, diag)
+            try:
+                stats = self.advance(i / fps, final_check=False)
+            except SimulationDiverged:
+                yield from self._drain(pending)
+                raise
+            self._end_frame(len(pending), stats)
+            pending.append((i, self.t, self.step_count, stats, self._injected))
+            if len(pending) == FRAME_BLOCK or i == n or i % sync_every == 0:
+                yield from self._drain(pending)
 
     # ------------------------------------------------------------------ checks
     def _cfl(self, stats: StepStats) -> dict:
         return {"cfl_wave": stats.cfl_wave, "cfl_advective": stats.cfl_advective}
 
-    def _check(self, stats: StepStats) -> None:
-        s = self.solver
+    def _failure(self, ck: np.ndarray, stats: StepStats, worst) -> tuple[str, int, str] | None:
+        """The first failed check of one check vector (and the host's CFL numbers): check, particle, detail.
+        `worst()` gives the lowest-index fastest particle (only asked for when the CFL check fails)."""
         lo, hi = self.time_cfg.j_range
-        ck = s.run_checks(lo, hi).to_numpy()
-        fail = None
         if ck[CI["nan"]] > 0:
-            fail = ("non_finite", int(ck[CI["nan_particle"]]),
+            return ("non_finite", int(ck[CI["nan_particle"]]),
                     f"{int(ck[CI['nan']])} particles with NaN/Inf in position, velocity, C or F")
-        elif ck[CI["j_particle"]] < 1e29:
-            fail = ("j_range", int(ck[CI["j_particle"]]),
+        if ck[CI["j_particle"]] < 1e29:
+            return ("j_range", int(ck[CI["j_particle"]]),
                     f"J = det F in [{ck[CI['min_J']]:.3g}, {ck[CI['max_J']]:.3g}], allowed [{lo}, {hi}]")
-        elif ck[CI["outside"]] > 0:
-            fail = ("outside_domain", int(ck[CI["outside_particle"]]),
+        if ck[CI["outside"]] > 0:
+            return ("outside_domain", int(ck[CI["outside_particle"]]),
                     f"{int(ck[CI['outside']])} particles left the domain")
-        elif stats.cfl_advective > 1.0:
-            s.worst_particle(self._maxima[1] * 0.999999)
-            fail = ("cfl", int(s.check[CI["worst"]]),
-                    f"advective CFL {stats.cfl_advective:.3g} > 1: particles skip cells")
+        if stats.cfl_advective > 1.0:
+            return ("cfl", int(worst()), f"advective CFL {stats.cfl_advective:.3g} > 1: particles skip cells")
+        return None
+
+    def _worst_now(self) -> float:
+        self.solver.worst_particle(self._maxima[1] * 0.999999)
+        return self.solver.check[CI["worst"]]
+
+    def _check(self, stats: StepStats) -> None:
+        lo, hi = self.time_cfg.j_range
+        fail = self._failure(self.solver.run_checks(lo, hi).to_numpy(), stats, self._worst_now)
         if fail:
             raise SimulationDiverged(check=fail[0], time=self.t, step=self.step_count, particle=fail[1],
                                      detail=fail[2], cfl=self._cfl(stats))
 
-    def _check_energy(self, diag: dict, stats: StepStats) -> None:
-        growth = diag["total"] - self.initial_diagnostics["total"] - self._injected
-        limit = self.time_cfg.energy_growth * (self._energy_scale + self._injected)
-        if growth > limit:
-            self.solver.worst_particle(self._maxima[1] * 0.999999)
-            raise SimulationDiverged(
-                check="energy", time=self.t, step=self.step_count, particle=int(self.solver.check[CI["worst"]]),
-                detail=f"total energy rose by {growth:.4g} J over start plus inflow (limit {limit:.4g} J)",
-                cfl=self._cfl(stats))
+    def _energy_limit(self, injected: float) -> tuple[float, float]:
+        """(total energy at the start plus what emitters brought in, allowed growth over it), J."""
+        return (self.initial_diagnostics["total"] + injected,
+                self.time_cfg.energy_growth * (self._energy_scale + injected))
+
+    def _energy_growth(self, total: float, injected: float) -> tuple[float, float]:
+        return total - self.initial_diagnostics["total"] - injected, self._energy_limit(injected)[1]
+
+    def _end_frame(self, row: int, stats: StepStats) -> None:
+        lo, hi = self.time_cfg.j_range
+        base, limit = self._energy_limit(self._injected)
+        self.solver.frame_end(row, lo, hi, self._maxima[1] * 0.999999, base, 0.999 * limit,
+                              int(stats.cfl_advective > 1.0))
+
+    def _drain(self, pending: list) -> Iterator[Frame]:
+        """Pull the block of frame results and yield its frames, raising at the first failed check."""
+        if not pending:
+            return
+        rows = self.solver.frame_buf.to_numpy()
+        n_out = self.solver.n_diag_out
+        diags = self._unpack(rows[:len(pending), :n_out])
+        block, pending[:] = list(pending), []
+        for k, (index, t, step, stats, injected) in enumerate(block):
+            row, diag = rows[k], diags[k]
+            fail = self._failure(row[n_out:n_out + len(CI)], stats, lambda r=row: r[-1])
+            if fail is None:
+                growth, limit = self._energy_growth(diag["total"], injected)
+                if growth > limit:
+                    fail = ("energy", int(row[-1]),
+                            f"total energy rose by {growth:.4g} J over start plus inflow (limit {limit:.4g} J)")
+            if fail:
+                raise SimulationDiverged(check=fail[0], time=t, step=step, particle=fail[1], detail=fail[2],
+                                         cfl=self._cfl(stats))
+            yield Frame(index, t, stats, diag)
 
     # ------------------------------------------------------------------ output
     def diagnostics(self) -> dict:
         """Energies (J), mass (kg), momenta, max speed, and per-object centre of mass, velocity, bbox."""
-        s, dim = self.solver, self.domain.dim
-        buf = np.empty(s.n_diag_out, np.float64)
-        s.diagnostics(buf)
-        d = buf[:len(DI)]
-        out = {k: float(d[DI[k]]) for k in ("kinetic", "gravitational", "elastic", "plastic", "mass", "max_speed")}
-        out["total"] = out["kinetic"] + out["gravitational"] + out["elastic"]
-        out["momentum"] = d[DI["px"]:DI["px"] + dim].copy()
-        out["angular_momentum"] = d[DI["lz"]] if dim == 2 else d[DI["lx"]:DI["lz"] + 1].copy()
-        out["min_J"], out["max_J"] = float(d[DI["min_J"]]), float(d[DI["max_J"]])
-        per = buf[len(DI):].reshape(s.sz.n_objects, 1 + 4 * dim)[:self.n_objects]
-        om = per[:, 0].copy()
-        safe = np.where(om > 0, om, np.nan)[:, None]
-        out["object_mass"] = om
-        out["object_com"] = per[:, 1:1 + dim] / safe
-        out["object_velocity"] = per[:, 1 + dim:1 + 2 * dim] / safe
-        lo, hi = per[:, 1 + 2 * dim:1 + 3 * dim].copy(), per[:, 1 + 3 * dim:].copy()
+        s = self.solver
+        s.diagnostics(FRAME_BLOCK)
+        return self._unpack(s.frame_buf.to_numpy()[FRAME_BLOCK:, :s.n_diag_out])[0]
+
+    def _unpack(self, bufs: np.ndarray) -> list[dict]:
+        """One diagnostics dict per row of `bufs` (rows of the solver's diagnostics layout)."""
+        s, dim, n_obj = self.solver, self.domain.dim, self.n_objects
+        d = bufs[:, :len(DI)]
+        per = bufs[:, len(DI):].reshape(len(bufs), s.sz.n_objects, 1 + 4 * dim)[:, :n_obj]
+        om = per[:, :, 0]
+        safe = np.where(om > 0, om, np.nan)[:, :, None]
+        com, vel = per[:, :, 1:1 + dim] / safe, per[:, :, 1 + dim:1 + 2 * dim] / safe
+        lo, hi = per[:, :, 1 + 2 * dim:1 + 3 * dim].copy(), per[:, :, 1 + 3 * dim:].copy()
         lo[om == 0] = np.nan
         hi[om == 0] = np.nan
-        out["object_bbox_min"], out["object_bbox_max"] = lo, hi
+        total = d[:, DI["kinetic"]] + d[:, DI["gravitational"]] + d[:, DI["elastic"]]
+        scalars = {k: d[:, DI[k]].tolist() for k in ("kinetic", "gravitational", "elastic", "plastic", "mass",
+                                                     "max_speed", "min_J", "max_J")}
+        momentum = d[:, DI["px"]:DI["px"] + dim].copy()
+        angular = d[:, DI["lz"]].copy() if dim == 2 else d[:, DI["lx"]:DI["lz"] + 1].copy()
+        out = []
+        for k in range(len(bufs)):
+            row = {name: vals[k] for name, vals in scalars.items()}
+            row.update(total=float(total[k]), momentum=momentum[k], angular_momentum=angular[k],
+                       object_mass=om[k], object_com=com[k], object_velocity=vel[k], object_bbox_min=lo[k],
+                       object_bbox_max=hi[k])
+            out.append(row)
         return out
 
     def particles(self, names: Sequence[str] = ("x", "v")) -> dict[str, np.ndarray]:

@@ -25,6 +25,7 @@ CHECK = ("nan", "outside", "min_J", "max_J", "nan_particle", "outside_particle",
 CI = {k: i for i, k in enumerate(CHECK)}
 N_DIAG, N_CHECK = len(DIAG), len(CHECK)
 SLAB_WIDTH = 8  # grid nodes per slab of the colored (lock-free) scatter
+FRAME_BLOCK = 64  # frames whose results stay on the device between two pulls
 
 
 def slab_budget(stencil: int) -> int:
@@ -403,12 +404,17 @@ class Solver:
 
         n_out = N_DIAG + n_obj * (1 + 4 * dim)
         self.n_diag_out = n_out
+        # per-frame results kept on the device and pulled once per block of frames: each row holds the
+        # diagnostics (n_out), the check vector (N_CHECK) and the worst particle of the energy/CFL checks
+        self.frame_width = n_out + N_CHECK + 1
+        self.frame_buf = ti.field(ti.f64, (FRAME_BLOCK + 1, self.frame_width))  # last row: scratch
+        frame_buf, worst_col = self.frame_buf, n_out + N_CHECK
 
-        @ti.kernel
-        def diagnostics(out: ti.types.ndarray(dtype=ti.f64, ndim=1)):
+        @ti.func
+        def reduce_diagnostics(row):
             """All reductions of one frame, summed serially in f64 (exact order, no atomic contention on the
-            per-object sums), written into `out`: the DIAG scalars, then per object its mass, m x, m v,
-            bounding-box min and max."""
+            per-object sums), written into frame_buf[row]: the DIAG scalars, then per object its mass, m x,
+            m v, bounding-box min and max."""
             for i in range(N_DIAG):
                 diag[i] = 0.0
             diag[DI["min_J"]] = 1e30
@@ -454,15 +460,19 @@ class Solver:
                 ti.atomic_min(obj_lo[o], x[p])
                 ti.atomic_max(obj_hi[o], x[p])
             for i in range(N_DIAG):
-                out[i] = diag[i]
+                frame_buf[row, i] = diag[i]
             for o in range(n_obj_f[None]):
                 k = N_DIAG + o * (1 + 4 * dim)
-                out[k] = obj_mass[o]
+                frame_buf[row, k] = obj_mass[o]
                 for d in ti.static(range(dim)):
-                    out[k + 1 + d] = obj_mx[o][d]
-                    out[k + 1 + dim + d] = obj_mv[o][d]
-                    out[k + 1 + 2 * dim + d] = obj_lo[o][d]
-                    out[k + 1 + 3 * dim + d] = obj_hi[o][d]
+                    frame_buf[row, k + 1 + d] = obj_mx[o][d]
+                    frame_buf[row, k + 1 + dim + d] = obj_mv[o][d]
+                    frame_buf[row, k + 1 + 2 * dim + d] = obj_lo[o][d]
+                    frame_buf[row, k + 1 + 3 * dim + d] = obj_hi[o][d]
+
+        @ti.kernel
+        def diagnostics(row: ti.i32):
+            reduce_diagnostics(row)
 
         check = self.check
         outside_margin = 2.0
@@ -477,8 +487,8 @@ class Solver:
             bits = ti.bit_cast(a, int_t)
             return ti.cast((bits & int_t(exp_mask)) != int_t(exp_mask), ti.i32)
 
-        @ti.kernel
-        def run_checks(j_lo: float, j_hi: float) -> ti.types.vector(N_CHECK, float):
+        @ti.func
+        def check_particles(j_lo, j_hi):
             for i in range(N_CHECK - 1):
                 check[i] = 0.0
             check[CI["min_J"]] = 1e30
@@ -513,15 +523,39 @@ class Solver:
                     if out:
                         check[CI["outside"]] += 1.0
                         ti.atomic_min(check[CI["outside_particle"]], ti.cast(p, float))
-            return ti.Vector([check[i] for i in ti.static(range(N_CHECK))])
 
         @ti.kernel
-        def worst_particle(speed2: float):
-            """Lowest index of a particle at least this fast, into check[worst]."""
+        def run_checks(j_lo: float, j_hi: float) -> ti.types.vector(N_CHECK, float):
+            check_particles(j_lo, j_hi)
+            return ti.Vector([check[i] for i in ti.static(range(N_CHECK))])
+
+        @ti.func
+        def find_worst(speed2):
             check[CI["worst"]] = 1e30
             for p in range(n_active[None]):
                 if v[p].norm_sqr() >= speed2:
                     ti.atomic_min(check[CI["worst"]], ti.cast(p, float))
+
+        @ti.kernel
+        def worst_particle(speed2: float):
+            """Lowest index of a particle at least this fast, into check[worst]."""
+            find_worst(speed2)
+
+        @ti.kernel
+        def frame_end(row: ti.i32, j_lo: float, j_hi: float, speed2: float, e_base: ti.f64, e_near: ti.f64,
+                      need_worst: ti.i32):
+            """End of a frame in one launch, into frame_buf[row]: the checks, the diagnostics and, when the CFL
+            check failed (`need_worst`) or the energy came near its limit (total - e_base > e_near), the
+            lowest-index particle at least as fast as `speed2` (-1 otherwise)."""
+            check_particles(j_lo, j_hi)
+            for i in range(N_CHECK):
+                frame_buf[row, n_out + i] = check[i]
+            reduce_diagnostics(row)
+            total = frame_buf[row, DI["kinetic"]] + frame_buf[row, DI["gravitational"]] + frame_buf[row, DI["elastic"]]
+            frame_buf[row, worst_col] = -1.0
+            if need_worst != 0 or total - e_base > e_near:
+                find_worst(speed2)
+                frame_buf[row, worst_col] = check[CI["worst"]]
 
         @ti.kernel
         def load(xs: ti.types.ndarray(), vs: ti.types.ndarray(), ms: ti.types.ndarray(),
@@ -604,7 +638,7 @@ class Solver:
 
         self.particle_stress = particle_stress
         self.substep, self.diagnostics, self.run_checks = substep, diagnostics, run_checks
-        self.worst_particle, self.load, self.reset = worst_particle, load, reset
+        self.worst_particle, self.load, self.reset, self.frame_end = worst_particle, load, reset, frame_end
 
         if st.emitters:
             vec = ti.types.vector(dim, float)

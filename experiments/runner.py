@@ -77,7 +77,7 @@ def run_scene(spec: Any, out_dir: str | os.PathLike, *, record: Record | Mapping
         n_frames = int(round(float(spec.duration) * float(spec.fps)))
         writer = RunWriter(run_path, sim, scene=spec.to_dict(), record=rec,
                            colors=getattr(spec, "object_colors", None))
-        for frame in sim.frames(duration=float(spec.duration), fps=float(spec.fps)):
+        for frame in sim.frames(duration=float(spec.duration), fps=float(spec.fps), sync_every=rec.every):
             substeps += int(frame.stats.substeps)
             writer.append(frame, sim, snapshot=frame.index % rec.every == 0 or frame.index == n_frames)
             frames += 1

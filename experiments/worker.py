@@ -78,6 +78,7 @@ def _run_locked(pdir: Path) -> dict:
     arch = cfg.get("arch", "cpu")
     start = now()
     stepping = [0.0]
+    kernels_before = _compiled_kernels()
 
     def count_stepping(frame) -> None:
         stepping[0] += frame.stats.wall
@@ -97,14 +98,28 @@ def _run_locked(pdir: Path) -> dict:
                "divergence": outcome.divergence}
     write_json_atomic(pdir / points.METRICS, {**summary, "point": cfg.get("point", {}),
                                               "metrics": outcome.metrics})
-    write_json_atomic(pdir / points.PROVENANCE, collect_provenance(
+    provenance = collect_provenance(
         arch=arch, threads=threads, start=outcome.start_time or start, end=outcome.end_time or now(),
-        wall_time=outcome.wall_time, substeps=outcome.substeps, point=cfg.get("key")))
+        wall_time=outcome.wall_time, substeps=outcome.substeps, point=cfg.get("key"))
+    _RUN["points"] += 1
+    provenance["worker"] = {"pid": os.getpid(), "point_in_process": _RUN["points"], "step_time": stepping[0],
+                            "kernels_compiled": _compiled_kernels() - kernels_before}
+    write_json_atomic(pdir / points.PROVENANCE, provenance)
     if outcome.status == FAILED:
         write_text_atomic(pdir / points.ERROR, f"{outcome.message}\n\n{outcome.traceback}")
     done = {**summary, "key": cfg.get("key"), "finished": now()}
     points.write_done(pdir, done)
     return done
+
+
+_RUN = {"points": 0}  # points this process has run
+
+
+def _compiled_kernels() -> int:
+    """Kernel instances Taichi compiled (or loaded from its cache) in this process so far (0 before start)."""
+    from engine import runtime
+
+    return runtime.compiled_kernel_count() if runtime.info() else 0
 
 
 def _die_with_parent() -> None:
