@@ -488,6 +488,17 @@ class Solver:
             return ti.cast((bits & int_t(exp_mask)) != int_t(exp_mask), ti.i32)
 
         @ti.func
+        def finite_particle(p) -> ti.i32:
+            ok = 1
+            for d in ti.static(range(dim)):
+                ok &= finite(x[p][d]) & finite(v[p][d])
+                for e in ti.static(range(dim)):
+                    ok &= finite(C[p][d, e])
+                    if ti.static(st.has_F):
+                        ok &= finite(F[p][d, e])
+            return ok
+
+        @ti.func
         def check_particles(j_lo, j_hi):
             for i in range(N_CHECK - 1):
                 check[i] = 0.0
@@ -499,21 +510,12 @@ class Solver:
             lo = origin[None] + (pad[None] - outside_margin) * dxf[None]
             hi = upper[None] + outside_margin * dxf[None]
             for p in range(n_active[None]):
-                ok = 1
-                for d in ti.static(range(dim)):
-                    ok &= finite(x[p][d]) & finite(v[p][d])
-                    for e in ti.static(range(dim)):
-                        ok &= finite(C[p][d, e])
-                        if ti.static(st.has_F):
-                            ok &= finite(F[p][d, e])
                 j = det_of(p)
-                ok &= finite(j)
+                ok = finite_particle(p) & finite(j)
                 if ok == 0:
                     check[CI["nan"]] += 1.0
                     ti.atomic_min(check[CI["nan_particle"]], ti.cast(p, float))
                 else:
-                    ti.atomic_min(check[CI["min_J"]], j)
-                    ti.atomic_max(check[CI["max_J"]], j)
                     if j < j_lo or j > j_hi:
                         ti.atomic_min(check[CI["j_particle"]], ti.cast(p, float))
                     out = 0
@@ -523,6 +525,12 @@ class Solver:
                     if out:
                         check[CI["outside"]] += 1.0
                         ti.atomic_min(check[CI["outside_particle"]], ti.cast(p, float))
+            if check[CI["j_particle"]] < 1e29:  # the J range of the finite particles, for the message only
+                for p in range(n_active[None]):
+                    j = det_of(p)
+                    if finite_particle(p) & finite(j):
+                        check[CI["min_J"]] = ti.min(check[CI["min_J"]], j)
+                        check[CI["max_J"]] = ti.max(check[CI["max_J"]], j)
 
         @ti.kernel
         def run_checks(j_lo: float, j_hi: float) -> ti.types.vector(N_CHECK, float):
