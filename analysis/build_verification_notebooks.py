@@ -3,6 +3,8 @@
 
     python analysis/build_verification_notebooks.py             # write the two notebooks
     python analysis/build_verification_notebooks.py --figures   # also run them: PNGs + markdown tables
+    python analysis/build_verification_notebooks.py --collect-speed results/speed_vs_error-full \
+        results/speed_vs_error-mpm128                            # write results/reference/full/speed_vs_error.csv
 
 Both notebooks read the committed summaries in results/reference/full/ (written by `sweep run ... --profile
 full`, copied there), so they run without re-simulating anything.
@@ -112,12 +114,15 @@ df = df[df["status"] == "ok"].copy()
 df["setting"] = (df["kernel"] + "/" + df["transfer"] + " n" + df["n_grid"].astype(str) + " cfl"
                  + df["cfl"].astype(str))
 df.loc[df["profile"] == "mpm128", "setting"] = "mpm128 (n128, dt 1e-4, quadratic/apic)"
-df[["case", "profile", "setting", "wall_time", "substeps", "error"]].sort_values(["case", "wall_time"])'''
+# cost: step_time, the seconds spent stepping (no start-up, compilation or output), and particle-substeps
+df["particle_substeps"] = df["particles"] * df["substeps"]
+df[["case", "profile", "setting", "step_time", "particle_substeps", "wall_time", "error"]].sort_values(
+    ["case", "step_time"])'''
 
 SPEED_PARETO = '''\
 def pareto(d):
-    """Points no other point beats in both wall time and error."""
-    d = d.sort_values(["wall_time", "error"])
+    """Points no other point beats in both stepping time and error."""
+    d = d.sort_values(["step_time", "error"])
     best, keep = np.inf, []
     for i, r in d.iterrows():
         if r["error"] < best:
@@ -131,7 +136,7 @@ TARGETS = {"fixed_end_bar": [0.15, 0.1, 0.06, 0.05, 0.045, 0.04], "dam_break": [
 
 def cheapest(d, target):
     ok = d[d["error"] <= target]
-    return ok.loc[ok["wall_time"].idxmin()] if len(ok) else None
+    return ok.loc[ok["step_time"].idxmin()] if len(ok) else None
 
 
 rows = []
@@ -139,7 +144,8 @@ for case, d in df.groupby("case"):  # the sweep and the mpm128 reference row
     for t in TARGETS[case]:
         r = cheapest(d, t)
         rows.append({"case": case, "error target": t, "cheapest setting": None if r is None else r["setting"],
-                     "wall time (s)": np.nan if r is None else r["wall_time"],
+                     "step time (s)": np.nan if r is None else r["step_time"],
+                     "particle-substeps": np.nan if r is None else r["particle_substeps"],
                      "error": np.nan if r is None else r["error"]})
 cheap = pd.DataFrame(rows)
 cheap'''
@@ -151,16 +157,16 @@ markers = {("quadratic", "apic"): "o", ("cubic", "apic"): "s", ("quadratic", "pi
 for ax, (case, d) in zip(axes, df.groupby("case"), strict=True):
     sweep_pts = d[d["profile"] != "mpm128"]
     for (k, tr), g in sweep_pts.groupby(["kernel", "transfer"]):
-        sc = ax.scatter(g["wall_time"], g["error"], marker=markers[(k, tr)], c=np.log2(g["n_grid"]), cmap="viridis",
+        sc = ax.scatter(g["step_time"], g["error"], marker=markers[(k, tr)], c=np.log2(g["n_grid"]), cmap="viridis",
                         vmin=5, vmax=7, s=30 + 40 * (g["cfl"] > 0.45), edgecolor="k", lw=0.4, label=f"{k} / {tr}")
     front = pareto(d)
-    ax.plot(front["wall_time"], front["error"], "r-", lw=1.2, label="Pareto front")
+    ax.plot(front["step_time"], front["error"], "r-", lw=1.2, label="Pareto front")
     ref = d[d["profile"] == "mpm128"]
-    ax.scatter(ref["wall_time"], ref["error"], marker="*", s=220, c="orange", edgecolor="k", zorder=5,
+    ax.scatter(ref["step_time"], ref["error"], marker="*", s=220, c="orange", edgecolor="k", zorder=5,
                label="mpm128 setting (n128, dt 1e-4)")
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.set_xlabel("wall time per run (s, 2-core CPU, shared)")
+    ax.set_xlabel("stepping time per run (s, step_time, 1 Taichi thread, 2-core CPU, shared)")
     ax.set_ylabel(ERROR_LABEL[case])
     ax.set_title({"fixed_end_bar": "fixed-end bar", "dam_break": "dam break"}[case])
     ax.grid(True, which="both", alpha=0.3)
@@ -173,7 +179,7 @@ fig.savefig(FIG / "speed_vs_error.png", dpi=120, bbox_inches="tight")'''
 
 SPEED_FRONT = '''\
 pd.concat([pareto(d) for _, d in df.groupby("case")])[
-    ["case", "setting", "wall_time", "substeps", "error"]]'''
+    ["case", "setting", "step_time", "particle_substeps", "error"]]'''
 
 
 def markdown(df, fmt: str = ".3g") -> str:
@@ -197,13 +203,45 @@ def speed_nb():
     return new_notebook(cells=[
         new_markdown_cell("# Speed against error\n\nconfigs/speed_vs_error.yaml: the fixed-end bar and the dam "
                           "break over n_grid x kernel x transfer x CFL; the orange star is Taichi's mpm128 "
-                          "setting (profile `mpm128`). Pareto front of error against wall seconds (log-log) and "
-                          "the cheapest setting for each error target."),
+                          "setting (profile `mpm128`). Cost is `step_time`, the seconds a run spends stepping "
+                          "(start-up, kernel compilation and output excluded), and particle-substeps. Pareto "
+                          "front of error against stepping seconds (log-log) and the cheapest setting for each "
+                          "error target."),
         new_code_cell(SETUP), new_code_cell(SPEED_LOAD), new_code_cell(SPEED_PARETO), new_code_cell(SPEED_FRONT),
         new_code_cell(SPEED_FIG)])
 
 
+SPEED_DROP = ("gravity", "walls", "time", "objects")  # zipped alias columns (JSON) of speed_vs_error.yaml
+
+
+def collect_speed(full_dir: str, mpm128_dir: str) -> Path:
+    """results/reference/full/speed_vs_error.csv from the full and mpm128 sweeps, with a `profile` column
+    and each point's particle count (from its run.nc) for the particle-substeps."""
+    import h5netcdf
+    import pandas as pd
+
+    from experiments.summary import table
+
+    parts = []
+    for profile, d in (("full", full_dir), ("mpm128", mpm128_dir)):
+        t = table(d).drop(columns=list(SPEED_DROP))
+        t.insert(0, "profile", profile)
+        counts = []
+        for key in t["point"]:
+            run = Path(d) / "points" / key / "run.nc"
+            with h5netcdf.File(run, "r") as f:
+                counts.append(int(f.dimensions["particle"].size))
+        t.insert(t.columns.get_loc("substeps") + 1, "particles", counts)
+        parts.append(t)
+    out = ROOT / "results" / "reference" / "full" / "speed_vs_error.csv"
+    pd.concat(parts).to_csv(out, index=False)
+    return out
+
+
 def main(argv: list[str]) -> int:
+    if argv[:1] == ["--collect-speed"]:
+        print(collect_speed(argv[1], argv[2]))
+        return 0
     for name, nb in (("verification.ipynb", verification_nb()), ("speed_vs_error.ipynb", speed_nb())):
         nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
         nbformat.write(nb, ROOT / "analysis" / name)
@@ -227,9 +265,9 @@ def main(argv: list[str]) -> int:
             print(markdown(ns["cheap"]))
             exec(SPEED_FRONT, ns)  # noqa: S102
             front = pd.concat([ns["pareto"](d) for _, d in ns["df"].groupby("case")])
-            print(markdown(front[["case", "setting", "wall_time", "error"]]))
+            print(markdown(front[["case", "setting", "step_time", "particle_substeps", "error"]]))
             ref = ns["df"][ns["df"]["profile"] == "mpm128"]
-            print(markdown(ref[["case", "setting", "wall_time", "substeps", "error"]]))
+            print(markdown(ref[["case", "setting", "step_time", "particle_substeps", "substeps", "error"]]))
     return 0
 
 
