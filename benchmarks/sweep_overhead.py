@@ -13,8 +13,9 @@ block-drop scene in this process. Reported per sweep:
 
 Per-frame cost: the block-drop scene at a fixed dt of 5e-5 s for 0.1 s (2,000 substeps either way) at
 4,000 and at 10 frames per second; (wall at 4000 fps - wall at 10 fps) / (frames difference), for the engine
-alone (`Simulation.frames`) and through `run_scene` (run.nc written, snapshots every 40 frames). Median of
-three. The last line printed is one JSON object.
+alone (`Simulation.frames`) and through `run_scene` (run.nc written, snapshots every 40 frames), in process
+CPU time (robust on a shared machine; one Taichi thread) and in wall time. Median of three. The last line
+printed is one JSON object.
 
     python benchmarks/sweep_overhead.py                 # quick profile, 1 repeat
     python benchmarks/sweep_overhead.py --full --repeats 2
@@ -72,23 +73,25 @@ def frame_cost(repeats: int = 3) -> dict:
 
     def engine(fps):
         sim = spec(fps).build(threads=1)
-        t0, n = time.perf_counter(), 0
+        c0, t0, n = time.process_time(), time.perf_counter(), 0
         for _ in sim.frames(duration=0.1, fps=fps, sync_every=40):
             n += 1
-        return time.perf_counter() - t0, n
+        return time.process_time() - c0, time.perf_counter() - t0, n
 
     def scene(fps):
+        c0, t0 = time.process_time(), time.perf_counter()
         o = run_scene(spec(fps), tmp / str(fps), threads=1, record={"fields": ["position", "velocity"], "every": 40})
-        return o.wall_time, o.frames
+        return time.process_time() - c0, time.perf_counter() - t0, o.frames
 
     engine(10), scene(10)  # compile
     out = {"particles": int(spec(10).build(threads=1).n_active)}
-    for name, fn in (("engine_ms", engine), ("run_scene_ms", scene)):
-        vals = []
+    for name, fn in (("engine", engine), ("run_scene", scene)):
+        cpu, wall = [], []
         for _ in range(repeats):
-            (w_lo, n_lo), (w_hi, n_hi) = fn(10), fn(4000)
-            vals.append(1e3 * (w_hi - w_lo) / (n_hi - n_lo))
-        out[name] = statistics.median(vals)
+            (c_lo, w_lo, n_lo), (c_hi, w_hi, n_hi) = fn(10), fn(4000)
+            cpu.append(1e3 * (c_hi - c_lo) / (n_hi - n_lo))
+            wall.append(1e3 * (w_hi - w_lo) / (n_hi - n_lo))
+        out[f"{name}_cpu_ms"], out[f"{name}_wall_ms"] = statistics.median(cpu), statistics.median(wall)
     shutil.rmtree(tmp, ignore_errors=True)
     return out
 
@@ -123,8 +126,9 @@ def main() -> int:
     if not args.no_frames:
         results["frames"] = frame_cost()
         f = results["frames"]
-        print(f"per-frame cost outside the substeps ({f['particles']} particles): engine {f['engine_ms']:.3f} ms, "
-              f"through run_scene {f['run_scene_ms']:.3f} ms", flush=True)
+        print(f"per-frame cost outside the substeps ({f['particles']} particles), CPU (wall) ms: engine "
+              f"{f['engine_cpu_ms']:.3f} ({f['engine_wall_ms']:.3f}), through run_scene {f['run_scene_cpu_ms']:.3f} "
+              f"({f['run_scene_wall_ms']:.3f})", flush=True)
     shutil.rmtree(work, ignore_errors=True)
     print(json.dumps(results))
     return 0

@@ -22,8 +22,9 @@ def test_kill_9_then_resume(tmp_path):
     e = copy.deepcopy(EXPERIMENT)
     e["sweep"] = [{"alias": "E", "path": "objects.block.material.E", "values": [1.0e4, 2.0e4]}]
     f = write(tmp_path, e, scene)
-    proc = subprocess.Popen([sys.executable, "-m", "experiments.cli", "run", str(f), "--out", "out"], cwd=tmp_path,
-                            env=env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+    proc = subprocess.Popen([sys.executable, "-m", "experiments.cli", "run", str(f), "--out", "out", "--jobs", "1"],
+                            cwd=tmp_path, env=env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            start_new_session=True)
     pts = tmp_path / "out" / "points"
     partial = None
     deadline = time.monotonic() + 120
