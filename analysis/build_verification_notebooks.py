@@ -120,9 +120,9 @@ df[["case", "profile", "setting", "step_time", "particle_substeps", "wall_time",
     ["case", "step_time"])'''
 
 SPEED_PARETO = '''\
-def pareto(d):
-    """Points no other point beats in both stepping time and error."""
-    d = d.sort_values(["step_time", "error"])
+def pareto(d, cost="step_time"):
+    """Points no other point beats in both cost (step_time or particle_substeps) and error."""
+    d = d.sort_values([cost, "error"])
     best, keep = np.inf, []
     for i, r in d.iterrows():
         if r["error"] < best:
@@ -152,30 +152,34 @@ cheap'''
 
 SPEED_FIG = '''\
 ERROR_LABEL = {"fixed_end_bar": "RMS (v_com - exact) / v0", "dam_break": "RMS |Z - Z_exp| (Martin & Moyce)"}
-fig, axes = plt.subplots(1, 2, figsize=(14, 5.5), gridspec_kw={"wspace": 0.25})
+COST_LABEL = {"step_time": "step_time per run (s; 1 thread, shared 2-core CPU)",
+              "particle_substeps": "particle-substeps per run"}
+fig, axes = plt.subplots(2, 2, figsize=(14, 10.5), gridspec_kw={"wspace": 0.25, "hspace": 0.3})
 markers = {("quadratic", "apic"): "o", ("cubic", "apic"): "s", ("quadratic", "pic"): "^", ("cubic", "pic"): "D"}
-for ax, (case, d) in zip(axes, df.groupby("case"), strict=True):
-    sweep_pts = d[d["profile"] != "mpm128"]
-    for (k, tr), g in sweep_pts.groupby(["kernel", "transfer"]):
-        sc = ax.scatter(g["step_time"], g["error"], marker=markers[(k, tr)], c=np.log2(g["n_grid"]), cmap="viridis",
-                        vmin=5, vmax=7, s=30 + 40 * (g["cfl"] > 0.45), edgecolor="k", lw=0.4, label=f"{k} / {tr}")
-    front = pareto(d)
-    ax.plot(front["step_time"], front["error"], "r-", lw=1.2, label="Pareto front")
-    ref = d[d["profile"] == "mpm128"]
-    ax.scatter(ref["step_time"], ref["error"], marker="*", s=220, c="orange", edgecolor="k", zorder=5,
-               label="mpm128 setting (n128, dt 1e-4)")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("stepping time per run (s, step_time, 1 Taichi thread, 2-core CPU, shared)")
-    ax.set_ylabel(ERROR_LABEL[case])
-    ax.set_title({"fixed_end_bar": "fixed-end bar", "dam_break": "dam break"}[case])
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7, loc="upper right", framealpha=0.6)
-cb = fig.colorbar(sc, ax=axes, shrink=0.8, ticks=[5, 6, 7])
+for row, cost in zip(axes, ("step_time", "particle_substeps"), strict=True):
+    for ax, (case, d) in zip(row, df.groupby("case"), strict=True):
+        sweep_pts = d[d["profile"] != "mpm128"]
+        for (k, tr), g in sweep_pts.groupby(["kernel", "transfer"]):
+            sc = ax.scatter(g[cost], g["error"], marker=markers[(k, tr)], c=np.log2(g["n_grid"]), cmap="viridis",
+                            vmin=5, vmax=7, s=30 + 40 * (g["cfl"] > 0.45), edgecolor="k", lw=0.4, label=f"{k} / {tr}")
+        front = pareto(d, cost)
+        ax.plot(front[cost], front["error"], "r-", lw=1.2, label="Pareto front")
+        ref = d[d["profile"] == "mpm128"]
+        ax.scatter(ref[cost], ref["error"], marker="*", s=220, c="orange", edgecolor="k", zorder=5,
+                   label="mpm128 setting (n128, dt 1e-4)")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel(COST_LABEL[cost])
+        ax.set_ylabel(ERROR_LABEL[case])
+        ax.set_title({"fixed_end_bar": "fixed-end bar", "dam_break": "dam break"}[case])
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7, loc="upper right", framealpha=0.6)
+cb = fig.colorbar(sc, ax=axes, shrink=0.6, ticks=[5, 6, 7])
 cb.ax.set_yticklabels(["32", "64", "128"])
 cb.set_label("n_grid (large markers: cfl 0.6, small: 0.3)")
-fig.suptitle("Speed against error (configs/speed_vs_error.yaml)")
-fig.savefig(FIG / "speed_vs_error.png", dpi=120, bbox_inches="tight")'''
+fig.suptitle("Speed against error (configs/speed_vs_error.yaml): cost as stepping time (top) and "
+             "particle-substeps (bottom)")
+fig.savefig(FIG / "speed_vs_error.png", dpi=110, bbox_inches="tight")'''
 
 SPEED_FRONT = '''\
 pd.concat([pareto(d) for _, d in df.groupby("case")])[

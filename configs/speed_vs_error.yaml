@@ -1,7 +1,9 @@
 # Speed against error (project issue 7): the fixed-end bar (error: RMS of the centre-of-mass velocity against
 # the 1D wave solution, / v0) and the dam break (error: RMS of Z against Martin & Moyce 1952) over
-# resolution x kernel x transfer x CFL number. The summary carries wall_time (s) and `error` per point;
-# analysis/speed_vs_error.ipynb draws the Pareto front. The `mpm128` profile gives the reference row with
+# resolution x kernel x transfer x CFL number. The summary carries step_time (s, the wall time spent stepping,
+# without start-up, compilation or output), substeps and `error` per point; analysis/speed_vs_error.ipynb
+# draws the Pareto front of error against step_time and lists the particle-substeps. Run with --jobs 1
+# --threads 1 for comparable step times. The `mpm128` profile gives the reference row with
 # Taichi's mpm128 example setting: n_grid 128, fixed dt 1e-4 s, quadratic B-splines, APIC (MLS-MPM).
 #
 # A `case` axis zips the scene description, gravity, walls, time and objects of the two cases (scenes as in
