@@ -258,11 +258,13 @@ class Simulation:
         self._check(stats)
         return stats
 
-    def frames(self, duration: float, fps: float) -> Iterator[Frame]:
-        """Yield frame 0 (the initial state) and one frame every 1/fps s up to `duration`."""
+    def frames(self, duration: float, fps: float, start: int = 0) -> Iterator[Frame]:
+        """Yield frame 0 (the initial state) and one frame every 1/fps s up to `duration`; with `start` > 0
+        (after `restore` of the state at frame `start`) the frames after it."""
         n = int(round(duration * fps))
-        yield Frame(0, self.t, StepStats(), self.diagnostics())
-        for i in range(1, n + 1):
+        if start == 0:
+            yield Frame(0, self.t, StepStats(), self.diagnostics())
+        for i in range(start + 1, n + 1):
             stats = self.advance(i / fps)
             diag = self.diagnostics()
             self._check_energy(diag, stats)
@@ -359,6 +361,49 @@ class Simulation:
         mass[n:] = np.nan
         return {"kind": s.kind.to_numpy()[:cap], "object": s.obj.to_numpy()[:cap], "mass": mass,
                 "volume": s.vol.to_numpy()[:cap].astype(np.float64), "birth": birth}
+
+    # ------------------------------------------------------------------ checkpoint state
+    # Everything that changes while stepping, so that restore(state()) on a Simulation built from the same
+    # scene continues bit for bit: particle fields, the scatter binning, the host-side stepping state.
+    _STATE_FIELDS = ("x", "v", "C", "F", "J", "Jp", "plastic_work", "mass", "vol", "obj", "kind", "birth",
+                     "order", "slab_start", "n_active", "n_binned")
+    _STATE_SCALARS = ("t", "step_count", "_injected", "_last_dt", "_travel", "_n_binned", "_n_active",
+                      "_energy_scale")
+
+    def state(self) -> dict[str, np.ndarray]:
+        """The full solver state as numpy arrays and scalars (names prefixed `field.`, `host.`, `initial.`)."""
+        s = self.solver
+        out: dict[str, np.ndarray] = {}
+        for name in self._STATE_FIELDS:
+            f = getattr(s, name, None)
+            if f is not None:
+                out[f"field.{name}"] = f.to_numpy()
+        for name in self._STATE_SCALARS:
+            out[f"host.{name}"] = np.asarray(getattr(self, name, 0))
+        out["host._maxima"] = np.asarray(self._maxima, dtype=np.float64)
+        out["host._emitted"] = np.asarray(self._emitted, dtype=np.int64)
+        for k, v in self.initial_diagnostics.items():
+            out[f"initial.{k}"] = np.asarray(v)
+        return out
+
+    def restore(self, state: dict[str, np.ndarray]) -> None:
+        """Put back a `state()` taken from a Simulation of the same scene (same fields and sizes)."""
+        s = self.solver
+        for name in self._STATE_FIELDS:
+            f = getattr(s, name, None)
+            key = f"field.{name}"
+            if f is None:
+                continue
+            if key not in state or tuple(state[key].shape) != tuple(f.to_numpy().shape):
+                raise ValueError(f"checkpoint: field {name} missing or of another shape (not this scene?)")
+            f.from_numpy(np.asarray(state[key]))
+        for name in self._STATE_SCALARS:
+            setattr(self, name, np.asarray(state[f"host.{name}"]).item())
+        self._maxima = np.asarray(state["host._maxima"], dtype=np.float64).copy()
+        self._emitted = [int(n) for n in np.asarray(state["host._emitted"]).reshape(-1)]
+        self.initial_diagnostics = {k.split(".", 1)[1]: (v.item() if v.ndim == 0 else v.copy())
+                                    for k, v in state.items() if k.startswith("initial.")}
+        self._stats = StepStats()
 
     @property
     def object_names(self) -> list[str]:

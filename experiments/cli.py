@@ -12,7 +12,7 @@ import pkgutil
 import sys
 
 from . import commands
-from .errors import ConfigError
+from .errors import ConfigError, StorageError, disk_fault
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -32,7 +32,12 @@ def main(argv: list[str] | None = None) -> int:
         return int(args.func(args) or 0)
     except ConfigError as err:
         print(f"sweep {args.command}: error: {err}", file=sys.stderr)
-        return ConfigError.exit_code
+        return err.exit_code
+    except OSError as err:
+        if not disk_fault(err):
+            raise
+        print(f"sweep {args.command}: error: {StorageError(str(err))}", file=sys.stderr)
+        return StorageError.exit_code
     except KeyboardInterrupt:
         print("sweep: interrupted", file=sys.stderr)
         return 130

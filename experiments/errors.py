@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import errno
+import re
+
 
 class ConfigError(ValueError):
     """Bad input in a config, a CLI option or a parameter.
@@ -31,3 +34,26 @@ class ConfigErrors(ConfigError):
 
     def __str__(self) -> str:
         return "\n".join(str(e) for e in self.errors)
+
+
+DISK_FAULT = re.compile(r"No space left on device|Disk quota exceeded|Read-only file system|"
+                        r"Input/output error|errno = (28|122|30|5)\b|\[Errno (28|122|30|5)\]")
+
+
+def disk_fault(err: BaseException | str) -> bool:
+    """Whether an error (or a worker's output) is the disk's fault (full, quota, read-only, I/O) rather
+    than the run's: such a point gets no result, so that rerunning after freeing space completes it."""
+    if isinstance(err, OSError) and err.errno in (errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EIO):
+        return True
+    return bool(DISK_FAULT.search(str(err)))
+
+
+class StorageError(ConfigError):
+    """The disk failed under a sweep (full, quota, read-only, I/O error): one message (exit code 3), nothing complete
+    damaged; run the same command again once there is space."""
+
+    exit_code = 3
+
+    def __init__(self, message: str, where: str | None = None):
+        super().__init__(f"{message}; nothing complete was damaged: free space and run the same command again",
+                         where=where)

@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from . import points
+from .errors import StorageError, disk_fault
 from .provenance import now
 from .storage import write_json_atomic, write_text_atomic
 
@@ -78,13 +79,22 @@ def log_tail(pdir: Path, n: int = LOG_TAIL) -> str:
 
 
 def record_crash(pdir: Path, message: str, wall_time: float) -> dict:
-    """The worker process ended without writing DONE: record the point as failed."""
+    """The worker process ended without writing DONE: record the point as failed (a full or failing disk
+    stops the sweep instead, with the point left unfinished for the rerun)."""
     tail = log_tail(pdir)
-    write_text_atomic(pdir / points.ERROR, f"{message}\n\nworker output (tail):\n{tail}")
-    done = {"status": "failed", "wall_time": wall_time, "substeps": 0, "frames": 0, "message": message,
-            "divergence": None, "key": pdir.name, "finished": now()}
-    write_json_atomic(pdir / points.METRICS, {**done, "metrics": {}})
-    points.write_done(pdir, done)
+    if disk_fault(tail):
+        raise StorageError(f"the disk failed while point {pdir.name} ran ({tail.strip().splitlines()[-1][-200:]})")
+    try:
+        write_text_atomic(pdir / points.ERROR, f"{message}\n\nworker output (tail):\n{tail}")
+        done = {"status": "failed", "wall_time": wall_time, "substeps": 0, "frames": 0, "message": message,
+                "divergence": None, "key": pdir.name, "finished": now()}
+        write_json_atomic(pdir / points.METRICS, {**done, "metrics": {}})
+        points.write_done(pdir, done)
+    except OSError as err:
+        if not disk_fault(err):
+            raise
+        points.clean_outputs(pdir)
+        raise StorageError(f"the disk failed while recording point {pdir.name}: {err}") from None
     return done
 
 

@@ -2,8 +2,10 @@
 
 A point directory holds `config.json` (what to run), then, written by the worker, `run.nc`,
 `metrics.json`, `provenance.json`, `error.txt` (failures only), `log.txt` (worker output) and last
-`DONE` (JSON with the status), moved into place with os.replace. A directory without a readable
-`DONE` is unfinished: it is cleaned and redone.
+`DONE` (JSON with the status and the size, modification time and sha256 of each file above), moved
+into place with os.replace. A directory without a readable `DONE`, or whose files no longer match it
+(`damage`), is unfinished: it is cleaned and redone. A killed point keeps its `checkpoint.npz` and
+`run.nc` through the cleaning, so that the redo continues from the checkpoint.
 """
 
 from __future__ import annotations
@@ -25,8 +27,12 @@ PROVENANCE = "provenance.json"
 ERROR = "error.txt"
 LOG = "log.txt"
 LOCK = ".lock"
+CHECKPOINT = "checkpoint.npz"
 OUTPUTS = (RUN_FILE, RUN_FILE + ".tmp", METRICS, PROVENANCE, ERROR, DONE)
+RESUMABLE = (RUN_FILE, CHECKPOINT)  # kept by clean_outputs while a checkpoint exists
+UNCHECKED = (DONE, LOG, LOCK, CHECKPOINT)  # not covered by DONE's file record
 HASH_LENGTH = 16
+BLOCK = 1 << 20
 
 
 def content_hash(payload: Any) -> str:
@@ -44,23 +50,77 @@ def point_dir(sweep_dir: str | os.PathLike, key: str) -> Path:
     return Path(sweep_dir) / POINTS / key
 
 
-def read_done(pdir: str | os.PathLike) -> dict | None:
-    """The DONE record, or None if the point is not finished (missing or unreadable marker)."""
+def read_done(pdir: str | os.PathLike, *, verify: bool = True) -> dict | None:
+    """The DONE record, or None if the point is not finished: missing or unreadable marker, or (with
+    `verify`) a file whose size or modification time differs from the record (see `damage`)."""
     try:
         done = read_json(Path(pdir) / DONE)
-    except (OSError, json.JSONDecodeError):
+    except (OSError, json.JSONDecodeError, UnicodeDecodeError):
         return None
-    return done if isinstance(done, dict) and "status" in done else None
+    if not isinstance(done, dict) or "status" not in done:
+        return None
+    if verify and damage(pdir, done) is not None:
+        return None
+    return done
+
+
+def sha256(path: str | os.PathLike) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        while chunk := fh.read(BLOCK):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def file_record(pdir: str | os.PathLike) -> dict[str, dict]:
+    """{name: {size, mtime_ns, sha256}} of the point's result files (not DONE, the log, lock, checkpoint)."""
+    pdir = Path(pdir)
+    out = {}
+    for p in sorted(pdir.iterdir()):
+        if p.is_file() and p.name not in UNCHECKED and not p.name.startswith("."):
+            st = p.stat()
+            out[p.name] = {"size": st.st_size, "mtime_ns": st.st_mtime_ns, "sha256": sha256(p)}
+    return out
+
+
+def damage(pdir: str | os.PathLike, done: dict | None = None, *, full: bool = False) -> str | None:
+    """What is wrong with a finished point's files against its DONE record (None: intact, or no record).
+    Cheap by default (size and modification time); `full` also compares the sha256 of each file."""
+    pdir = Path(pdir)
+    if done is None:
+        done = read_done(pdir, verify=False)
+    files = (done or {}).get("files")
+    if not isinstance(files, dict):
+        return None  # not finished, or finished before checksums were recorded
+    for name, want in files.items():
+        p = pdir / name
+        try:
+            st = p.stat()
+        except OSError:
+            return f"{name} is missing"
+        if st.st_size != want.get("size"):
+            return f"{name} has {st.st_size} bytes, {want.get('size')} when the point finished"
+        if st.st_mtime_ns != want.get("mtime_ns") and not full:
+            return f"{name} was modified after the point finished"
+        if full and sha256(p) != want.get("sha256"):
+            return f"{name} does not match its checksum"
+    return None
 
 
 def write_done(pdir: str | os.PathLike, record: dict) -> None:
-    write_json_atomic(Path(pdir) / DONE, record)
+    """Write DONE (last), recording the size, mtime and checksum of every result file of the point."""
+    pdir = Path(pdir)
+    write_json_atomic(pdir / DONE, {**record, "files": file_record(pdir)})
 
 
 def clean_outputs(pdir: str | os.PathLike) -> None:
-    """Remove what an unfinished attempt left behind (keeps config.json and the log being written)."""
+    """Remove what an unfinished attempt left behind (keeps config.json and the log being written, and
+    run.nc with checkpoint.npz while there is a checkpoint to continue from)."""
     pdir = Path(pdir)
+    keep = RESUMABLE if (pdir / CHECKPOINT).is_file() else ()
     for name in OUTPUTS:
+        if name in keep:
+            continue
         try:
             (pdir / name).unlink()
         except FileNotFoundError:
@@ -69,15 +129,26 @@ def clean_outputs(pdir: str | os.PathLike) -> None:
         tmp.unlink(missing_ok=True)
 
 
+def _same_point(pdir: Path, config: dict) -> bool:
+    try:
+        return read_json(pdir / CONFIG).get("key") == config.get("key")
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
 def reset(pdir: str | os.PathLike) -> None:
     """Remove an unfinished point directory entirely."""
     shutil.rmtree(pdir, ignore_errors=True)
 
 
 def prepare(pdir: str | os.PathLike, config: dict) -> None:
-    """Fresh point directory with its config.json (an unfinished one is cleared first)."""
+    """Point directory with its config.json: an unfinished one of the same point is cleaned (keeping a
+    checkpoint to continue from), anything else there is cleared first."""
     pdir = Path(pdir)
-    if pdir.exists():
+    if (pdir / CHECKPOINT).is_file() and _same_point(pdir, config):
+        clean_outputs(pdir)
+        (pdir / DONE).unlink(missing_ok=True)
+    elif pdir.exists():
         reset(pdir)
     pdir.mkdir(parents=True, exist_ok=True)
     write_json_atomic(pdir / CONFIG, config)

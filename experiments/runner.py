@@ -16,7 +16,9 @@ from __future__ import annotations
 import fcntl
 import json
 import os
+import signal
 import sys
+import threading
 import time
 import traceback
 from collections.abc import Callable, Iterable, Mapping
@@ -24,8 +26,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from . import points
-from .errors import ConfigError
+from . import checkpoint, points
+from .errors import ConfigError, disk_fault
 from .provenance import collect as collect_provenance
 from .provenance import now
 from .storage import RUN_FILE, Record, RunWriter, open_run_file, write_json_atomic, write_text_atomic
@@ -60,14 +62,33 @@ def divergence_info(err: Any) -> dict:
             "detail": err.detail, "cfl": {k: float(v) for k, v in (err.cfl or {}).items()}}
 
 
+def planned_snapshots(n_frames: int, every: int) -> int:
+    """Snapshots of a run of frames 0..n_frames: every `every`-th frame and the last."""
+    return len(set(range(0, n_frames + 1, every)) | {n_frames})
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, handled like Ctrl-C: the run file is finished as `interrupted`."""
+
+
+def _on_sigterm(signum: int, frame: Any) -> None:
+    raise _Terminated()
+
+
 def run_scene(spec: Any, out_dir: str | os.PathLike, *, record: Record | Mapping | None = None,
               threads: int | None = None, arch: str = "cpu", metrics: Iterable[Any] | None = None,
-              progress: Callable[[Any], None] | None = None) -> RunOutcome:
+              progress: Callable[[Any], None] | None = None,
+              checkpoint_every: float | None = checkpoint.DEFAULT_EVERY) -> RunOutcome:
     """Build `spec` (a scene spec with build/to_dict/duration/fps/object_colors), run it frame by frame into
     `out_dir/run.nc`, and return how it ended. Never raises for simulation trouble: a SimulationDiverged
     gives status "diverged", any other exception "failed" (with the traceback); a ConfigError raised while
-    building is re-raised (bad input). `metrics` (specs for experiments.metrics.compute) are evaluated on
-    the finished file of an "ok" run. `progress(frame)` is called after each stored frame."""
+    building is re-raised (bad input), as is KeyboardInterrupt (SIGINT, and SIGTERM in the main thread)
+    after finishing the file as "interrupted". `metrics` (specs for experiments.metrics.compute) are
+    evaluated on the finished file of an "ok" run. `progress(frame)` is called after each stored frame.
+
+    Every `checkpoint_every` seconds of wall time (None: never) the engine state is saved to
+    `out_dir/checkpoint.npz`; a later call on the same `out_dir` and scene continues from it, keeping the
+    frames of `run.nc` up to it, with a result bit-identical to an uninterrupted run."""
     from engine import SimulationDiverged
 
     rec = Record.coerce(record)
@@ -77,15 +98,34 @@ def run_scene(spec: Any, out_dir: str | os.PathLike, *, record: Record | Mapping
     start, t0 = now(), time.perf_counter()
     substeps = frames = 0
     writer: RunWriter | None = None
+    tag = checkpoint.run_tag(spec.to_dict(), rec.to_dict())
+    saver = checkpoint.Checkpointer(out_dir / checkpoint.CHECKPOINT, checkpoint_every, tag)
+    restore_sigterm = None
+    if threading.current_thread() is threading.main_thread():
+        restore_sigterm = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
-        sim = spec.build(arch=arch, threads=threads)
         n_frames = int(round(float(spec.duration) * float(spec.fps)))
-        writer = RunWriter(run_path, sim, scene=spec.to_dict(), record=rec,
-                           colors=getattr(spec, "object_colors", None))
-        for frame in sim.frames(duration=float(spec.duration), fps=float(spec.fps)):
+        sim = spec.build(arch=arch, threads=threads)
+        first, writer = 0, None
+        saved = checkpoint.load(saver.path, tag) if run_path.is_file() else None
+        if saved is not None:
+            try:
+                sim.restore(saved.state)
+                writer = RunWriter.resume(run_path, sim, frames=saved.frame + 1, snapshots=saved.snapshots)
+                first, substeps, frames = saved.frame, saved.substeps, saved.frame + 1
+            except (ValueError, OSError, KeyError):  # not restorable: start again from zero
+                sim, writer = spec.build(arch=arch, threads=threads), None
+        if writer is None:
+            writer = RunWriter(run_path, sim, scene=spec.to_dict(), record=rec,
+                               colors=getattr(spec, "object_colors", None), frames=n_frames + 1,
+                               snapshots=planned_snapshots(n_frames, rec.every))
+        for frame in sim.frames(duration=float(spec.duration), fps=float(spec.fps), start=first):
             substeps += int(frame.stats.substeps)
             writer.append(frame, sim, snapshot=frame.index % rec.every == 0 or frame.index == n_frames)
             frames += 1
+            if frame.index < n_frames:
+                saver.maybe_save(sim, frame=frame.index, snapshots=writer.n_snapshots, substeps=substeps,
+                                 before=writer.sync)
             if progress is not None:
                 progress(frame)
         status, message, div, tb = OK, "", None, ""
@@ -105,8 +145,17 @@ def run_scene(spec: Any, out_dir: str | os.PathLike, *, record: Record | Mapping
         raise
     except Exception as err:
         status, message, div, tb = FAILED, f"{type(err).__name__}: {err}", None, traceback.format_exc()
-        if writer is not None:
-            writer.finish(FAILED, complete=False, attrs={"error": message})
+        if writer is not None and not writer.closed:
+            try:
+                writer.finish(FAILED, complete=False, attrs={"error": message})
+            except OSError:
+                writer.close()
+        if disk_fault(err):  # not the run's fault: no result, the checkpoint kept for the rerun
+            raise
+    finally:
+        if restore_sigterm is not None:
+            signal.signal(signal.SIGTERM, restore_sigterm)
+    checkpoint.remove(saver.path)  # the run ended (ok, diverged or failed): nothing to continue
     wall = time.perf_counter() - t0
     outcome = RunOutcome(status=status, run_path=run_path if writer is not None else None, wall_time=wall,
                          substeps=substeps, message=message, divergence=div, frames=frames, traceback=tb,
@@ -167,8 +216,11 @@ def _run_locked(pdir: Path) -> dict:
 
         spec = load_scene(cfg["scene"], file=cfg.get("scene_file"))
         outcome = run_scene(spec, pdir, record=cfg.get("record"), threads=threads, arch=arch,
-                            metrics=cfg.get("metrics") or ())
+                            metrics=cfg.get("metrics") or (),
+                            checkpoint_every=(cfg.get("checkpoint") or {}).get("every", checkpoint.DEFAULT_EVERY))
     except Exception as err:  # scene did not load or build: record it as a failed point
+        if disk_fault(err):
+            raise
         outcome = RunOutcome(status=FAILED, run_path=None, wall_time=0.0, substeps=0,
                              message=f"{type(err).__name__}: {err}", traceback=traceback.format_exc(),
                              start_time=start, end_time=now())
@@ -201,6 +253,7 @@ def recompute_metrics(pdir: str | os.PathLike) -> bool:
     record = json.loads((pdir / points.METRICS).read_text())
     record["metrics"] = values
     write_json_atomic(pdir / points.METRICS, record)
+    points.write_done(pdir, {k: v for k, v in done.items() if k != "files"})  # the new metrics.json checksum
     return True
 
 

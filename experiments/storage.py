@@ -42,10 +42,12 @@ COMPRESS = {"compression": "gzip", "compression_opts": 4, "shuffle": True}
 # record field name -> (engine particle array, units, long_name)
 FLUSH_FRAMES = 200  # diagnostics rows buffered before a write
 FLUSH_SECONDS = 2.0  # ... or this much wall time
+FSYNC_SECONDS = 10.0  # at most this long between fsyncs of the run file (power loss)
 PARTICLE_FIELDS: dict[str, tuple[str, str, str]] = {
     "position": ("x", "m", "particle position"),
     "velocity": ("v", "m/s", "particle velocity"),
 }
+H5_NAMES = {"object": "_nc4_non_coord_object"}  # variable -> HDF5 dataset, where h5netcdf renames it
 MATERIAL_CODES = "0 water, 1 elastic corotated, 2 elastic neo-Hookean, 3 snow, 4 sand"
 
 
@@ -95,46 +97,87 @@ def color_hex(c: Any) -> str:
 
 
 class RunWriter:
-    """Writes one run: static particle data and object table up front, then one frame at a time."""
+    """Writes one run: layout, static particle data and object table up front, then one frame at a time.
+
+    Crash safety: the whole layout is created and flushed before the first frame, at its planned size
+    (`frames` rows along `frame`, `snapshots` along `snapshot`), uncompressed and with every chunk
+    allocated, so writing a frame changes no HDF5 metadata, only data in place and the attributes
+    `valid_frames` / `valid_snapshots`, set after the data they count is flushed. A run killed at any
+    moment (SIGKILL, out of memory, power loss after the last fsync) leaves a file whose first
+    `valid_frames` frames read back; `open_run_file` cuts an unfinished file there. `finish` shrinks the
+    dimensions to what was written."""
 
     def __init__(self, path: str | os.PathLike, sim: Any, *, scene: Mapping | None = None,
                  record: Record | Mapping | None = None, colors: Sequence | None = None,
-                 attrs: Mapping | None = None):
+                 attrs: Mapping | None = None, frames: int = FRAME_CHUNK, snapshots: int | None = None):
         self.path = Path(path)
         self.record = Record.coerce(record)
         self.sim = sim
         self.dim = int(sim.domain.dim)
         self.n_frames = 0
         self._rows: list[dict] = []  # diagnostics not yet written
-        self._last_flush = time.monotonic()
+        self._last_flush = self._last_fsync = time.monotonic()
         self.n_snapshots = 0
         self.closed = False
         single = getattr(getattr(sim, "numerics", None), "precision", "f32") != "f64"
         self._pdtype = np.float32 if single else np.float64
+        self._planned = (max(int(frames), 1), max(int(snapshots if snapshots is not None else frames), 1))
         self.path.parent.mkdir(parents=True, exist_ok=True)
         if self.path.exists():
             self.path.unlink()
         # Laid out under a temporary name, flushed, then renamed: `run.nc` never exists half-created.
         tmp = self.path.with_name(self.path.name + ".tmp")
-        self.f = h5netcdf.File(tmp, "w")
+        f = h5netcdf.File(tmp, "w")
         try:
+            self.f = f
             self._create(scene or {}, colors, attrs or {})
+            f.close()
+            _fsync_path(tmp)
         except BaseException:
-            self.f.close()
+            f.close()
             tmp.unlink(missing_ok=True)
             raise
         os.replace(tmp, self.path)
+        self._open()
+
+    @classmethod
+    def resume(cls, path: str | os.PathLike, sim: Any, *, frames: int, snapshots: int) -> RunWriter:
+        """Continue an unfinished run file after its first `frames` frames and `snapshots` snapshots (a
+        checkpoint's); what the killed run wrote after them is overwritten."""
+        self = cls.__new__(cls)
+        self.path, self.sim, self.dim = Path(path), sim, int(sim.domain.dim)
+        self._rows, self.closed = [], False
+        self._last_flush = self._last_fsync = time.monotonic()
+        self._open()
+        h = self.h5
+        self.record = Record.coerce(json.loads(h.attrs["record"]))
+        self._pdtype = np.float32 if getattr(sim.numerics, "precision", "f32") != "f64" else np.float64
+        self._planned = (h["time"].shape[0], h["snapshot_time"].shape[0])
+        if int(h.attrs.get("valid_frames", 0)) < frames or int(h.attrs.get("valid_snapshots", 0)) < snapshots:
+            self.h5.close()
+            raise ValueError(f"{path}: holds fewer frames than the checkpoint")
+        self.n_frames, self.n_snapshots = int(frames), int(snapshots)
+        h.attrs["status"] = "running"
+        self._mark()
+        return self
+
+    def _open(self) -> None:
+        self.h5 = h5py.File(self.path, "r+")
 
     # ------------------------------------------------------------------ layout
     def _var(self, name: str, dims: tuple[str, ...], dtype: Any, units: str, long_name: str,
-             chunks: tuple[int, ...] | None = None, compress: bool = True, **attrs: Any):
+             chunks: tuple[int, ...] | None = None, compress: bool = False, **attrs: Any):
         kw: dict[str, Any] = {}
         if chunks is not None:
             kw["chunks"] = chunks
         if compress and dtype is not STR:
             kw.update(COMPRESS)
+        elif dtype is not STR and chunks is not None:
+            kw["dcpl"] = _early_allocation()
         if dtype is not STR and np.dtype(dtype).kind == "f":
             kw["fillvalue"] = np.nan
+        if "snapshot" in dims:  # big: allocated (sparse), never filled; past valid_snapshots means nothing
+            kw["fill_time"] = "never"
         v = self.f.create_variable(name, dims, dtype, **kw)
         v.attrs["units"] = units
         v.attrs["long_name"] = long_name
@@ -150,30 +193,32 @@ class RunWriter:
         f.dimensions = {"particle": cap, "axis": dim, "object": n_obj, "frame": None, "snapshot": None}
         pchunk = min(cap, MAX_PARTICLE_CHUNK)
         per_depth = dim == 2
+        static_compressed = not sim.emitters  # written once; an emitter run rewrites them at snapshots
 
-        ax = self._var("axis", ("axis",), STR, "-", "spatial axis", compress=False)
+        ax = self._var("axis", ("axis",), STR, "-", "spatial axis")
         ax[:] = np.array(["x", "y", "z"][:dim], dtype=object)
         for name, vals, long_name in (("object_name", names, "object name"),
                                       ("object_kind", list(sim.object_kinds), "object material family"),
                                       ("object_color", [color_hex(c) for c in (colors or [])] or
                                        [color_hex(getattr(o, "color", 0xFFFFFF))
                                         for o in [*sim.objects, *sim.emitters]], "object display colour")):
-            v = self._var(name, ("object",), STR, "-", long_name, compress=False)
+            v = self._var(name, ("object",), STR, "-", long_name)
             if n_obj:
                 v[:] = np.array([str(x) for x in vals], dtype=object)
 
         self._var("material", ("particle",), np.int8, "1", f"material kind ({MATERIAL_CODES}; -1 never born)",
-                  chunks=(pchunk,), flag_values=np.arange(5, dtype=np.int8),
+                  chunks=(pchunk,), compress=static_compressed, flag_values=np.arange(5, dtype=np.int8),
                   flag_meanings="water elastic_corotated elastic_neo_hookean snow sand")
         self._var("object", ("particle",), np.int32, "1", "object index along the object dimension (-1 never born)",
-                  chunks=(pchunk,))
+                  chunks=(pchunk,), compress=static_compressed)
         self._var("mass", ("particle",), np.float64, _units(dim, "kg", "kg/m"),
-                  "particle mass" + (" per unit depth" if per_depth else ""), chunks=(pchunk,))
+                  "particle mass" + (" per unit depth" if per_depth else ""), chunks=(pchunk,),
+                  compress=static_compressed)
         self._var("birth_time", ("particle",), np.float64, "s", "time the particle was born (NaN never born)",
-                  chunks=(pchunk,))
-        self._write_static()
+                  chunks=(pchunk,), compress=static_compressed)
+        self._write_static(self.f.variables.__getitem__)
 
-        fc = (FRAME_CHUNK,)
+        fc = (min(FRAME_CHUNK, self._planned[0]),)
         self._var("time", ("frame",), np.float64, "s", "simulation time of the frame", chunks=fc)
         energy_units = _units(dim, "J", "J/m")
         for name, long_name in (("kinetic_energy", "kinetic energy"), ("gravitational_energy", "gravitational energy"),
@@ -184,13 +229,13 @@ class RunWriter:
                       long_name + (" per unit depth" if per_depth else ""), chunks=fc)
         self._var("total_mass", ("frame",), np.float64, "kg", "total particle mass", chunks=fc)
         self._var("momentum", ("frame", "axis"), np.float64, "kg m/s", "total linear momentum",
-                  chunks=(FRAME_CHUNK, dim))
+                  chunks=(fc[0], dim))
         if dim == 2:
             self._var("angular_momentum", ("frame",), np.float64, "kg m^2/s",
                       "total angular momentum about the origin (z component)", chunks=fc)
         else:
             self._var("angular_momentum", ("frame", "axis"), np.float64, "kg m^2/s",
-                      "total angular momentum about the origin", chunks=(FRAME_CHUNK, dim))
+                      "total angular momentum about the origin", chunks=(fc[0], dim))
         self._var("max_speed", ("frame",), np.float64, "m/s", "largest particle speed", chunks=fc)
         self._var("dt_min", ("frame",), np.float64, "s", "smallest substep since the previous frame", chunks=fc)
         self._var("dt_max", ("frame",), np.float64, "s", "largest substep since the previous frame", chunks=fc)
@@ -199,27 +244,32 @@ class RunWriter:
                   chunks=fc)
         self._var("cfl_advective", ("frame",), np.float64, "1",
                   "max advective CFL number |v| dt / dx since the previous frame", chunks=fc)
-        oc = (64, max(n_obj, 1), dim)
+        oc = (min(64, fc[0]), max(n_obj, 1), dim)
         for name, units, long_name in (("com", "m", "object centre of mass"),
                                        ("com_velocity", "m/s", "object centre-of-mass velocity"),
                                        ("bbox_min", "m", "object bounding box lower corner"),
                                        ("bbox_max", "m", "object bounding box upper corner")):
             self._var(name, ("frame", "object", "axis"), np.float64, units, long_name, chunks=oc)
 
+        sc = (min(FRAME_CHUNK, self._planned[1]),)
         self._var("snapshot_time", ("snapshot",), np.float64, "s", "simulation time of the particle snapshot",
-                  chunks=(FRAME_CHUNK,))
+                  chunks=sc)
         self._var("snapshot_frame", ("snapshot",), np.int64, "1", "frame index of the particle snapshot",
-                  chunks=(FRAME_CHUNK,))
+                  chunks=sc)
         for field in self.record.fields:
             _, units, long_name = PARTICLE_FIELDS[field]
             self._var(field, ("snapshot", "particle", "axis"), self._pdtype, units, long_name,
                       chunks=(1, pchunk, dim))
+        f.resize_dimension("frame", self._planned[0])
+        f.resize_dimension("snapshot", self._planned[1])
 
         domain = sim.domain
         f.attrs["Conventions"] = "CF-1.8"
         f.attrs["title"] = f"MPM run {scene.get('name', '')}".strip()
         f.attrs["complete"] = np.int8(0)
         f.attrs["status"] = "running"
+        f.attrs["valid_frames"] = np.int64(0)
+        f.attrs["valid_snapshots"] = np.int64(0)
         f.attrs["dim"] = np.int32(dim)
         f.attrs["dx"] = float(domain.dx)
         f.attrs["domain_size"] = np.asarray(domain.size, dtype=np.float64)
@@ -229,24 +279,34 @@ class RunWriter:
         f.attrs["created"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
         for k, v in attrs.items():
             f.attrs[k] = v
-        self._sync()
 
-    def _sync(self) -> None:
-        """Push everything to the file: h5netcdf's flush() does not flush HDF5's own caches, so a run killed
-        between frames would leave a file with dangling metadata."""
-        self.f.flush()
-        self.f._h5file.flush()
+    def _h5(self, name: str) -> Any:
+        """The HDF5 dataset of a variable (h5netcdf renames a variable that shares a dimension's name)."""
+        return self.h5[H5_NAMES.get(name, name)]
 
-    def _write_static(self) -> None:
+    def _write_static(self, v: Any) -> None:
         st = self.sim.static_particle_data()
         born = np.isfinite(st["birth"])
-        kind = np.where(born, st["kind"], -1).astype(np.int8)
-        obj = np.where(born, st["object"], -1).astype(np.int32)
-        v = self.f.variables
-        v["material"][:] = kind
-        v["object"][:] = obj
-        v["mass"][:] = np.where(born, st["mass"], np.nan)
-        v["birth_time"][:] = st["birth"]
+        v("material")[:] = np.where(born, st["kind"], -1).astype(np.int8)
+        v("object")[:] = np.where(born, st["object"], -1).astype(np.int32)
+        v("mass")[:] = np.where(born, st["mass"], np.nan)
+        v("birth_time")[:] = st["birth"]
+
+    def _mark(self, fsync: bool = False) -> None:
+        """Flush the data written so far, then record how much of it is valid (and flush that)."""
+        h = self.h5
+        h.flush()
+        h.attrs["valid_frames"] = np.int64(self.n_frames)
+        h.attrs["valid_snapshots"] = np.int64(self.n_snapshots)
+        h.flush()
+        if fsync or time.monotonic() - self._last_fsync > FSYNC_SECONDS:
+            os.fsync(h.id.get_vfd_handle())
+            self._last_fsync = time.monotonic()
+
+    def sync(self) -> None:
+        """Write everything buffered and make it durable (before a checkpoint)."""
+        self._flush_frames()
+        self._mark(fsync=True)
 
     # ------------------------------------------------------------------ frames
     def append(self, frame: Any, sim: Any | None = None, *, snapshot: bool | None = None) -> None:
@@ -275,10 +335,22 @@ class RunWriter:
         if snapshot and self.record.fields:
             self._flush_frames()
             self._snapshot(frame, sim)
-            self._sync()
+            self._mark()
         elif len(self._rows) >= FLUSH_FRAMES or time.monotonic() - self._last_flush > FLUSH_SECONDS:
             self._flush_frames()
-            self._sync()
+            self._mark()
+
+    def _grow(self, name: str, dim_index: int, needed: int) -> None:
+        """More frames or snapshots than planned: extend (a metadata change, the one unsafe moment)."""
+        size = max(needed, 2 * self._planned[dim_index])
+        self._planned = (size, self._planned[1]) if dim_index == 0 else (self._planned[0], size)
+        dim = ("frame", "snapshot")[dim_index]
+        for name, ds in self.h5.items():
+            dims = [d[0].name.rsplit("/", 1)[-1] if len(d) else None for d in ds.dims]
+            if dim in dims:
+                ds.resize(size, axis=dims.index(dim))
+            elif name == dim:
+                ds.resize((size,))
 
     def _flush_frames(self) -> None:
         """Write the buffered diagnostics rows as one block along `frame`."""
@@ -287,64 +359,90 @@ class RunWriter:
         if not rows:
             return
         i0, n = self.n_frames, len(rows)
-        self.f.resize_dimension("frame", i0 + n)
-        v = self.f.variables
+        if i0 + n > self._planned[0]:
+            self._grow("frame", 0, i0 + n)
+        h = self.h5
         for key in rows[0]:
             block = np.stack([np.asarray(r[key], dtype=np.float64) for r in rows])
-            v[key][i0:i0 + n] = block.reshape((n, *v[key].shape[1:]))
+            h[key][i0:i0 + n] = block.reshape((n, *h[key].shape[1:]))
         self.n_frames += n
 
     def _snapshot(self, frame: Any, sim: Any) -> None:
-        f, j = self.f, self.n_snapshots
+        h, j = self.h5, self.n_snapshots
+        if j + 1 > self._planned[1]:
+            self._grow("snapshot", 1, j + 1)
         arrays = sim.particles(tuple(PARTICLE_FIELDS[k][0] for k in self.record.fields))
-        f.resize_dimension("snapshot", j + 1)
-        v = f.variables
-        v["snapshot_time"][j] = float(frame.time)
-        v["snapshot_frame"][j] = int(frame.index)
+        h["snapshot_time"][j] = float(frame.time)
+        h["snapshot_frame"][j] = int(frame.index)
         for field in self.record.fields:
-            v[field][j] = arrays[PARTICLE_FIELDS[field][0]].astype(self._pdtype)
+            h[field][j] = arrays[PARTICLE_FIELDS[field][0]].astype(self._pdtype)
         if sim.emitters:
-            self._write_static()
+            self._write_static(self._h5)
         self.n_snapshots += 1
 
     # ------------------------------------------------------------------ end
     def finish(self, status: str, *, complete: bool = True, attrs: Mapping | None = None) -> None:
-        """Set the final status and `complete` (1 when the run ended, whatever its status) and close."""
+        """Set the final status and `complete` (1 when the run ended, whatever its status), cut the
+        dimensions of an ended run to what was written, and close."""
         if self.closed:
             return
         try:
             self._flush_frames()
             if self.sim.emitters:
-                self._write_static()
-            self.f.attrs["status"] = status
-            for k, v in (attrs or {}).items():
-                self.f.attrs[k] = v
-            self.f.attrs["complete"] = np.int8(1 if complete else 0)
+                self._write_static(self._h5)
+            self._mark()
         finally:
             self.close()
+        with h5netcdf.File(self.path, "r+") as f:
+            if complete:  # an unfinished file keeps its planned size for a resume; readers cut it
+                f.resize_dimension("frame", self.n_frames)
+                f.resize_dimension("snapshot", self.n_snapshots)
+            f.attrs["status"] = status
+            for k, v in (attrs or {}).items():
+                f.attrs[k] = v
+            f.attrs["complete"] = np.int8(1 if complete else 0)
+        _fsync_path(self.path)
 
     def close(self) -> None:
         if not self.closed:
             self.closed = True
-            self.f.close()
+            self.h5.close()
 
     def __enter__(self) -> RunWriter:
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
         if not self.closed:  # left without finish(): keep the file readable, complete stays 0
-            try:
-                self._flush_frames()
-                self.f.attrs["status"] = "interrupted" if exc_type is KeyboardInterrupt else "failed"
-            finally:
-                self.close()
+            self.finish("interrupted" if exc_type is KeyboardInterrupt else "failed", complete=False)
+
+
+def _early_allocation():
+    """Dataset creation properties that allocate every chunk when the dataset is created."""
+    dcpl = h5py.h5p.create(h5py.h5p.DATASET_CREATE)
+    dcpl.set_alloc_time(h5py.h5d.ALLOC_TIME_EARLY)
+    return dcpl
+
+
+def _fsync_path(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 def open_run_file(path: str | os.PathLike, **kwargs: Any):
-    """The run file as a lazily loaded xarray Dataset."""
+    """The run file as a lazily loaded xarray Dataset; an unfinished file (complete=0) is cut to the frames
+    and snapshots it marks valid (attributes `valid_frames`, `valid_snapshots`)."""
     import xarray as xr
 
-    return xr.open_dataset(Path(path), engine="h5netcdf", **kwargs)
+    ds = xr.open_dataset(Path(path), engine="h5netcdf", **kwargs)
+    if int(ds.attrs.get("complete", 1)) or "valid_frames" not in ds.attrs:
+        return ds
+    cut = ds.isel(frame=slice(0, int(ds.attrs["valid_frames"])),
+                  snapshot=slice(0, int(ds.attrs.get("valid_snapshots", 0))))
+    cut.set_close(ds.close)
+    return cut
 
 
 def _engine_version() -> str:
@@ -381,6 +479,7 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        os.fchmod(fd, 0o666 & ~current_umask())  # mkstemp makes 0600; a result file follows the umask
         with os.fdopen(fd, "w") as fh:
             fh.write(text)
             fh.flush()
@@ -392,6 +491,12 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> None:
         except FileNotFoundError:
             pass
         raise
+
+
+def current_umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def write_json_atomic(path: str | os.PathLike, obj: Any) -> None:

@@ -24,6 +24,7 @@ SUMMARY_CSV = "summary.csv"
 METRICS_NC = "metrics.nc"
 OK, DIVERGED, EXPECTED, FAILED, PENDING, RUNNING = "ok", "diverged", "diverged (expected)", "failed", "pending", \
     "running"
+DAMAGED = "damaged"  # finished, but a file no longer matches its DONE record: redone by `sweep run`
 BAD = (FAILED, DIVERGED)  # statuses that make `sweep run` exit 1
 FIXED = ("status", "wall_time", "substeps")
 TRAILING = ("diverged_check", "diverged_time", "point", "message")
@@ -41,6 +42,8 @@ def load_meta(sweep_dir: str | os.PathLike) -> dict:
 
 def final_status(done: dict | None, expected: bool, pdir: Path | None = None) -> str:
     if done is None:
+        if pdir is not None and points.damage(pdir) is not None:
+            return DAMAGED
         return RUNNING if pdir is not None and _locked(pdir) else PENDING
     s = done.get("status", FAILED)
     if s == DIVERGED and expected:

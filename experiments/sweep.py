@@ -70,6 +70,10 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int = 1, executor: st
             if done is not None and not (retry_failed and done.get("status") in ("failed", "diverged")):
                 skipped += 1
                 continue
+            problem = points.damage(pdir)
+            if problem is not None:
+                console.print(f"[red]damaged[/] point {p.key} ({escape(p.label)}): {escape(problem)}; redoing it",
+                              highlight=False, soft_wrap=True)
             points.prepare(pdir, point_config(plan, p, ex.threads))
             todo.append(Job(key=p.key, dir=pdir, label=p.label, values=p.values))
         threads = f"{ex.threads} Taichi thread(s) each" if ex.threads else "threads set per worker"
