@@ -27,7 +27,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from . import metrics as metric_registry
 from .errors import ConfigError, ConfigErrors
-from .overrides import as_number, deep_merge, get_path, set_path, split_path
+from .overrides import as_number, check_finite, deep_merge, get_path, has_path, set_path, split_path
 from .points import content_hash, point_payload
 
 NAME = re.compile(r"^[A-Za-z0-9_.\-]+$")
@@ -364,14 +364,16 @@ def _apply_sets(raw: dict, sets: Mapping[str, Any], file: str | None) -> dict:
                     raise ConfigError(f"sweep has {len(aliases)} axes", where=f"--set {path}", file=file)
                 alias = aliases[alias]
             alias = str(alias)
+            sweep = dict(out["sweep"])
+            axis = sweep.get(alias, {"alias": alias})
             if len(parts) == 2:
                 if not isinstance(value, Mapping):
                     raise ConfigError("an axis must be a mapping", where=f"--set {path}", file=file)
-                upd = dict(value)
+                sweep[alias] = _merge_axis(axis, dict(value))
+            elif len(parts) > 3 and isinstance(axis.get(parts[2]), Mapping):  # one key inside a source
+                sweep[alias] = set_path(copy.deepcopy(axis), ".".join(map(str, parts[2:])), value)
             else:
-                upd = set_path({}, ".".join(map(str, parts[2:])), value)
-            sweep = dict(out["sweep"])
-            sweep[alias] = _merge_axis(sweep.get(alias, {"alias": alias}), upd)
+                sweep[alias] = _merge_axis(axis, set_path({}, ".".join(map(str, parts[2:])), value))
             out = {**out, "sweep": sweep}
             continue
         try:
@@ -433,6 +435,18 @@ def _validation_errors(exc: ValidationError, data: dict, file: str | None) -> li
     return list(errors.values())
 
 
+def _at_profile(err: ConfigError, prof: Mapping, profile: str) -> ConfigError:
+    """An error at a key the profile set, reported at the profile's path (profiles.<name>.<key>)."""
+    if not err.where:
+        return err
+    tree = dict(prof)
+    if isinstance(tree.get("sweep"), list):
+        tree["sweep"] = _sweep_by_alias(tree["sweep"], "sweep", None)
+    if has_path(tree, err.where):
+        return ConfigError(err.message, where=f"profiles.{profile}.{err.where}", file=err.file)
+    return err
+
+
 def load_experiment(source: str | Path | Mapping, *, profile: str | None = None,
                     sets: Mapping[str, Any] | None = None, file: str | None = None) -> tuple[Experiment, dict]:
     """Read, apply profile then --set, validate. Returns (experiment, scene --set items)."""
@@ -451,6 +465,7 @@ def load_experiment(source: str | Path | Mapping, *, profile: str | None = None,
                     if k not in allowed:
                         raise ConfigError(f"unknown key {k!r}; a profile may set {', '.join(sorted(allowed))}",
                                           where=f"profiles.{pname}.{k}", file=file)
+    check_finite(raw, file)
     if profile:
         raw = _apply_profile(raw, profile, file)
     exp_sets, scene_sets = _route_sets(sets or {})
@@ -460,10 +475,13 @@ def load_experiment(source: str | Path | Mapping, *, profile: str | None = None,
         merged.update(scene_sets)
         raw["scene_sets"] = merged
     raw["sweep"] = [{"alias": a, **{k: v for k, v in ax.items() if k != "alias"}} for a, ax in raw["sweep"].items()]
+    check_finite({k: v for k, v in raw.items() if k != "profiles"}, file)
     try:
         exp = Experiment.model_validate(raw)
     except ValidationError as exc:
         errors = _validation_errors(exc, raw, file)
+        if profile:
+            errors = [_at_profile(e, profiles.get(profile) or {}, profile) for e in errors]
         raise (errors[0] if len(errors) == 1 else ConfigErrors(errors)) from None
     return exp, scene_sets
 
@@ -480,12 +498,15 @@ def _scene_source(exp: Experiment, file: str | None) -> tuple[Any, str | None]:
     return str(p), str(p)
 
 
-def _load(source: Any, scene_file: str | None, profile: str | None, sets: dict, caught: list[str]) -> dict:
+def _load(source: Any, scene_file: str | None, profile: str | None, sets: dict, caught: list[str],
+          force: bool = False) -> dict:
+    from .resources import check_substeps
     from .scene_bridge import load_scene
 
     with warnings.catch_warnings(record=True) as ws:
         warnings.simplefilter("always")
         spec = load_scene(source, profile=profile, sets=sets, file=scene_file)
+    check_substeps(spec, force=force)
     for w in ws:
         msg = str(w.message)
         if msg not in caught:
@@ -597,8 +618,9 @@ def _seed_sets(scene: dict, seed: int) -> dict[str, Any]:
 
 
 def load_plan(source: str | Path | Mapping, *, profile: str | None = None, sets: Mapping[str, Any] | None = None,
-              file: str | None = None) -> Plan:
-    """Validate an experiment completely and expand it into points (nothing is run or written)."""
+              file: str | None = None, force: bool = False) -> Plan:
+    """Validate an experiment completely and expand it into points (nothing is run or written). `force`
+    lets through points estimated at more than resources.MAX_SUBSTEPS substeps."""
     exp, _ = load_experiment(source, profile=profile, sets=sets, file=file)
     file = file if isinstance(source, Mapping) else str(source)
     for i, m in enumerate(exp.metrics):
@@ -613,9 +635,10 @@ def load_plan(source: str | Path | Mapping, *, profile: str | None = None, sets:
     src, scene_file = _scene_source(exp, file)
     caught: list[str] = []
     try:
-        base = _load(src, scene_file, exp.scene_profile, dict(exp.scene_sets), caught)
+        base = _load(src, scene_file, exp.scene_profile, dict(exp.scene_sets), caught, force)
     except ConfigError as e:
         raise _scene_error(e, scene_file or file, None) from None
+    _check_metric_objects(exp, base, file)
     dims = _dims(exp, base, file)
     aliases = [a for d in dims for a in d.aliases]
     clash = sorted(set(aliases) & set(cols))
@@ -641,7 +664,7 @@ def load_plan(source: str | Path | Mapping, *, profile: str | None = None, sets:
             sets_i.update(_seed_sets(base, values[SEED]))
         label = ", ".join(f"{k}={_fmt(v)}" for k, v in values.items())
         try:
-            scene = _load(src, scene_file, exp.scene_profile, {**exp.scene_sets, **sets_i}, caught)
+            scene = _load(src, scene_file, exp.scene_profile, {**exp.scene_sets, **sets_i}, caught, force)
         except ConfigError as e:
             raise _scene_error(e, scene_file or file, label) from None
         key = content_hash(point_payload(scene, record, mspecs, ENGINE_VERSION))
@@ -654,6 +677,26 @@ def load_plan(source: str | Path | Mapping, *, profile: str | None = None, sets:
         points.append(p)
     return Plan(experiment=exp, file=file, profile=profile, sets=dict(sets or {}), scene_source=src,
                 scene_file=scene_file, base_scene=base, dims=dims, points=points, warnings=caught)
+
+
+OBJECT_PARAMS = ("object", "ball", "target")  # metric parameters that name an object of the scene
+
+
+def _check_metric_objects(exp: Experiment, scene: dict, file: str | None) -> None:
+    """Metric parameters (given or defaulted) that name an object must name one in the scene."""
+    import inspect
+
+    names = [*(scene.get("objects") or {}), *(scene.get("emitters") or {})]
+    for i, m in enumerate(exp.metrics):
+        sig = inspect.signature(metric_registry.get(m.name).func).parameters
+        for p in OBJECT_PARAMS:
+            given = p in m.params
+            value = m.params[p] if given else (sig[p].default if p in sig else None)
+            if isinstance(value, str) and value not in names:
+                where = f"metrics[{i}].params.{p}" if given else f"metrics[{i}].name"
+                how = "" if given else f" (the default of {m.name!r}'s parameter {p!r}; give params.{p})"
+                raise ConfigError(f"no object {value!r} in the scene{how}; objects: {', '.join(names) or 'none'}",
+                                  where=where, file=file)
 
 
 def _scene_error(e: ConfigError, file: str | None, label: str | None) -> ConfigError:

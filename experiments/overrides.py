@@ -8,6 +8,7 @@ so ``--set time.fixed_dt=1e-4`` gives a float and ``--set walls.bottom.type=slip
 from __future__ import annotations
 
 import copy
+import math
 import re
 from collections.abc import Iterable, Mapping
 from typing import Any
@@ -147,3 +148,28 @@ def deep_merge(base: Mapping, update: Mapping) -> dict:
         else:
             out[k] = copy.deepcopy(v)
     return out
+
+
+def non_finite(tree: Any, path: str = "") -> str | None:
+    """The key path of the first NaN or infinite number in a nested mapping/list, or None."""
+    if isinstance(tree, float) and not math.isfinite(tree):
+        return path or "(top)"
+    if isinstance(tree, Mapping):
+        items = ((f"{path}.{k}" if path else str(k), v) for k, v in tree.items())
+    elif isinstance(tree, list | tuple):
+        items = ((f"{path}[{i}]", v) for i, v in enumerate(tree))
+    else:
+        return None
+    for p, v in items:
+        found = non_finite(v, p)
+        if found is not None:
+            return found
+    return None
+
+
+def check_finite(tree: Any, file: str | None, prefix: str = "") -> None:
+    """ConfigError at the first NaN or infinite value (YAML .nan / .inf): no physical input is infinite."""
+    where = non_finite(tree)
+    if where is not None:
+        full = f"{prefix}.{where}" if prefix else where
+        raise ConfigError("must be a finite number (NaN and infinity are not allowed)", where=full, file=file)

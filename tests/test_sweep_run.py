@@ -60,8 +60,9 @@ def test_run_file_contract(done_sweep):
             assert "units" in ds[v].attrs and "long_name" in ds[v].attrs, v
         assert ds["time"].attrs["units"] == "s" and ds["time"].dtype == np.float64
         assert ds["com"].dims == ("frame", "object", "axis") and ds["mass"].attrs["units"] == "kg/m"
-        assert ds["position"].encoding["chunksizes"] == (1, n, 2) and ds["position"].encoding["shuffle"]
-        assert ds["position"].encoding["zlib"] and np.isclose(float(ds["mass"].sum()), 1000 * 0.25**2)
+        # growing data uncompressed (chunks allocated up front: a killed run stays readable, storage.RunWriter)
+        assert ds["position"].encoding["chunksizes"] == (1, n, 2) and not ds["position"].encoding.get("zlib")
+        assert ds.attrs["valid_frames"] == 3 and np.isclose(float(ds["mass"].sum()), 1000 * 0.25**2)
         assert json.loads(ds.attrs["scene"])["objects"]["block"]["material"]["E"] == 1e3
         assert str(ds["object_name"].values[0]) == "block"
 

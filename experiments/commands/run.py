@@ -22,11 +22,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--only", action="append", default=[], metavar="ALIAS=VALUE",
                    help="run only the points with this axis value; repeatable (all must match)")
     p.add_argument("--retry-failed", action="store_true", help="rerun points that failed or diverged")
+    p.add_argument("--force", action="store_true",
+                   help="run points estimated at more substeps than the limit (a stiffness that runs for hours)")
     p.set_defaults(func=main)
 
 
 def main(args: argparse.Namespace) -> int:
     from ..config import load_plan
+    from ..resources import check_output_dir
     from ..sweep import run_sweep
 
     executor = args.executor or ("dask" if args.address else "local")
@@ -35,6 +38,8 @@ def main(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         raise ConfigError(f"must be >= 1, got {args.jobs}", where="--jobs")
     only = {k: v for k, v in parse_sets([s for s in args.only]).items()} if args.only else {}
-    plan = load_plan(args.config, profile=args.profile, sets=parse_sets(args.sets))
-    return run_sweep(plan, args.out or plan.default_out(), jobs=args.jobs, executor=executor,
+    plan = load_plan(args.config, profile=args.profile, sets=parse_sets(args.sets), force=args.force)
+    out = args.out or plan.default_out()
+    check_output_dir(out, where="--out" if args.out else f"--out (default from name {plan.name!r})")
+    return run_sweep(plan, out, jobs=args.jobs, executor=executor,
                      address=args.address, only=only, retry_failed=args.retry_failed)

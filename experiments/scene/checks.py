@@ -53,6 +53,10 @@ def check_scene(spec: SceneSpec) -> None:
             err(f"emitters.{name}", "an object of the same name exists; names must be unique")
     if not spec.objects and not spec.emitters:
         err("objects", "a scene needs at least one object or emitter")
+    if not errors:
+        _check_memory(spec, err)
+        if errors:
+            raise ConfigErrors(errors)
     for name in spec.objects:
         _check_object(spec, name, err)
     for name in spec.emitters:
@@ -60,6 +64,18 @@ def check_scene(spec: SceneSpec) -> None:
     if errors:
         raise ConfigErrors(errors)
     _warn_overlaps(spec)
+
+
+def _check_memory(spec: SceneSpec, err) -> None:
+    """Particles and grid against the machine's memory, estimated before any particle is sampled."""
+    from experiments.resources import check_memory
+
+    try:
+        check_memory(spec)
+    except ConfigError as e:
+        err(e.where, e.message)
+    except (ValueError, TypeError, IndexError):  # a malformed body: its own check below names it
+        pass
 
 
 def _name_ok(name: str) -> bool:

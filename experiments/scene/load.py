@@ -12,7 +12,7 @@ import yaml
 from pydantic import BaseModel, ValidationError
 
 from experiments.errors import ConfigError, ConfigErrors
-from experiments.overrides import apply_sets, deep_merge
+from experiments.overrides import apply_sets, check_finite, deep_merge, has_path
 
 from . import materials, schema, shape_specs
 from .schema import SceneSpec
@@ -39,7 +39,15 @@ def read_yaml(path: str | Path) -> Any:
     if not p.is_file():
         raise ConfigError(f"scene file not found: {p}")
     try:
-        return yaml.load(p.read_text(), Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+        text = p.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ConfigError(f"not a UTF-8 text file (byte {e.start}); is it a YAML file?", file=str(p)) from None
+    except OSError as e:
+        raise ConfigError(f"cannot read the file: {e.strerror}", file=str(p)) from None
+    try:
+        return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+    except RecursionError:
+        raise ConfigError("invalid YAML: nested too deeply", file=str(p)) from None
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
@@ -54,6 +62,13 @@ def _vocabulary() -> set[str]:
     for m in mods:
         words |= set(m.model_fields)
     return words | {"profiles"}
+
+
+def at_profile(err: ConfigError, profile_tree: Mapping, profile: str) -> ConfigError:
+    """An error at a key that the profile set is reported at the profile's path (profiles.<name>.<key>)."""
+    if err.where and has_path(profile_tree, err.where):
+        return ConfigError(err.message, where=f"profiles.{profile}.{err.where}", file=err.file)
+    return err
 
 
 def load_scene(source: str | Path | Mapping, *, profile: str | None = None, sets: Mapping[str, Any] | None = None,
@@ -79,16 +94,20 @@ def load_scene(source: str | Path | Mapping, *, profile: str | None = None, sets
         if profile not in profiles:
             have = ", ".join(sorted(profiles)) or "none"
             raise ConfigError(f"unknown profile {profile!r}; available: {have}", where="profiles", file=file)
+        check_finite(profiles[profile], file, f"profiles.{profile}")
         data = deep_merge(data, profiles[profile])
     if sets:
         try:
             data = apply_sets(data, dict(sets))
         except ConfigError as e:
             raise ConfigError(e.message, where=e.where, file=file) from None
+    check_finite(data, file)
     try:
         spec = SceneSpec.model_validate(data, context={"base_dir": str(base_dir)})
     except ValidationError as exc:
         errors = config_errors(exc, data, file, _vocabulary())
+        if profile:
+            errors = [at_profile(e, profiles[profile], profile) for e in errors]
         raise (errors[0] if len(errors) == 1 else ConfigErrors(errors)) from None
     spec._file, spec._profile = file, profile
     return spec

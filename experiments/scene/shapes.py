@@ -106,6 +106,10 @@ class Polygon(Shape):
         self.centre = 0.5 * (v.min(axis=0) + v.max(axis=0))
         self.vertices = v - self.centre
         self.dim = 2
+        pair = crossing_edges(self.vertices)
+        if pair is not None:
+            raise ValueError(f"vertices: edges {pair[0]} and {pair[1]} cross: the polygon intersects itself "
+                             "(give its vertices in order around the outline)")
 
     @cached_property
     def _path(self) -> MplPath:
@@ -124,6 +128,36 @@ class Polygon(Shape):
 
     def hull_points(self):
         return self.vertices
+
+
+def crossing_edges(v: np.ndarray) -> tuple[int, int] | None:
+    """The first two non-adjacent edges of the closed polygon `v` (n, 2) that cross or touch, or None.
+    Edge i runs from vertex i to vertex i + 1 (the last back to vertex 0)."""
+    a, b = v, np.roll(v, -1, axis=0)
+    n = len(v)
+
+    def orient(p, q, r):  # sign of the turn p -> q -> r, for r broadcast over edges
+        u, w = q - p, r - p
+        return np.sign(u[..., 0] * w[..., 1] - u[..., 1] * w[..., 0])
+
+    for i in range(n - 2):
+        j = np.arange(i + 2, n if i else n - 1)  # skip the edges next to edge i
+        if not len(j):
+            continue
+        d1, d2 = orient(a[i], b[i], a[j]), orient(a[i], b[i], b[j])
+        d3, d4 = orient(a[j], b[j], a[i]), orient(a[j], b[j], b[i])
+        hit = (d1 * d2 <= 0) & (d3 * d4 <= 0)
+        hit &= ~((d1 == 0) & (d2 == 0)) | _overlap(a[i], b[i], a[j], b[j])
+        if hit.any():
+            return i, int(j[np.argmax(hit)])
+    return None
+
+
+def _overlap(p, q, r, s) -> np.ndarray:
+    """Collinear segments p-q and r-s (s, r over edges) share a point: their bounding boxes meet."""
+    lo1, hi1 = np.minimum(p, q), np.maximum(p, q)
+    lo2, hi2 = np.minimum(r, s), np.maximum(r, s)
+    return np.all((lo2 <= hi1) & (lo1 <= hi2), axis=-1)
 
 
 @dataclass
@@ -229,10 +263,14 @@ class Placed:
 # ---------------------------------------------------------------------------------------------- loaders
 def load_mask(path: Path, threshold: float = 0.5, invert: bool = False) -> np.ndarray:
     """Boolean mask of a PNG: opaque pixels if it has transparency, else pixels darker than `threshold`."""
-    from PIL import Image
+    from PIL import Image, UnidentifiedImageError
 
-    with Image.open(path) as im:
+    try:
+        im = Image.open(path)
         im.load()
+    except (OSError, UnidentifiedImageError, Image.DecompressionBombError) as e:
+        raise ValueError(f"path: {path} is not a readable image ({type(e).__name__})") from None
+    with im:
         has_alpha = im.mode in ("RGBA", "LA") or (im.mode == "P" and "transparency" in im.info)
         if has_alpha:
             alpha = np.asarray(im.convert("RGBA"), float)[..., 3] / 255.0
@@ -248,7 +286,12 @@ def load_mesh(path: Path, scale: np.ndarray):
     """A trimesh mesh scaled by `scale` (per axis) and centred on its bounding-box centre."""
     import trimesh
 
-    mesh = trimesh.load(str(path), force="mesh")
+    try:
+        mesh = trimesh.load(str(path), force="mesh")
+    except Exception as e:  # trimesh raises many kinds for a file that is not a mesh
+        raise ValueError(f"path: {path} is not a readable mesh ({type(e).__name__}: {e})") from None
+    if len(getattr(mesh, "faces", ())) == 0:
+        raise ValueError(f"path: mesh {path} has no faces")
     if not mesh.is_watertight:
         raise ValueError(f"mesh {path} is not closed (watertight); contains() needs a closed surface")
     mesh = mesh.copy()

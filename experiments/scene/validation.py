@@ -62,7 +62,8 @@ def _message(e: dict, where: list[str], vocabulary: set[str]) -> tuple[list[str]
         bound = ctx.get({">": "gt", ">=": "ge", "<": "lt", "<=": "le"}[op])
         return where, f"must be {op} {bound:g}, got {_num(value)}"
     if kind in ("float_parsing", "float_type", "int_parsing", "int_type", "int_from_float", "finite_number"):
-        what = "an integer" if kind.startswith("int") else "a number"
+        # a float field is `int | float`: its int member's complaint means "a number"
+        what = "an integer" if kind.startswith("int") and e["loc"][-1:] != ("int",) else "a number"
         return where, f"must be {what}, got {_num(value)}"
     if kind in ("list_type", "dict_type", "model_type", "string_type", "bool_type", "bool_parsing"):
         what = {"list_type": "a list", "dict_type": "a mapping", "model_type": "a mapping",
