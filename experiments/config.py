@@ -376,6 +376,9 @@ def _apply_sets(raw: dict, sets: Mapping[str, Any], file: str | None) -> dict:
                 sweep[alias] = _merge_axis(axis, set_path({}, ".".join(map(str, parts[2:])), value))
             out = {**out, "sweep": sweep}
             continue
+        if parts[0] not in Experiment.model_fields:
+            raise ConfigError(f"unknown experiment key {parts[0]!r} (scene keys take the prefix scene.); allowed: "
+                              f"{', '.join(sorted(Experiment.model_fields))}", where=f"--set {path}", file=file)
         try:
             out = set_path(out, path, value)
         except ConfigError as e:

@@ -122,12 +122,12 @@ def make_speed(body: Any) -> float:
 def check_output_dir(path: str | os.PathLike, where: str = "--out") -> None:
     """Refuse an output folder that cannot be made or written, before anything is written there."""
     p = Path(path)
-    if p.exists() and not p.is_dir():
-        raise ConfigError(f"{p} exists and is not a folder", where=where)
     for part in p.parts:
         if len(os.fsencode(part)) > 255:
             raise ConfigError(f"the folder name {part[:40]}... is {len(os.fsencode(part))} bytes long; file names "
                               "have at most 255 (shorten the experiment name or give --out)", where=where)
+    if p.exists() and not p.is_dir():
+        raise ConfigError(f"{p} exists and is not a folder", where=where)
     base = p
     while not base.exists():
         base = base.parent

@@ -35,9 +35,26 @@ def load_meta(sweep_dir: str | os.PathLike) -> dict:
     if not path.is_file():
         raise ConfigError(f"not a sweep directory (no {SWEEP_FILE}); run `sweep run` first", where=str(sweep_dir))
     try:
-        return read_json(path)
-    except (OSError, json.JSONDecodeError) as e:
+        meta = read_json(path)
+    except (OSError, json.JSONDecodeError, UnicodeDecodeError) as e:
         raise ConfigError(f"unreadable {SWEEP_FILE}: {e}", where=str(sweep_dir)) from None
+    problem = _meta_problem(meta)
+    if problem:
+        raise ConfigError(f"malformed {SWEEP_FILE}: {problem}; rerun `sweep run` on the experiment", where=str(path))
+    return meta
+
+
+def _meta_problem(meta: Any) -> str | None:
+    """What is wrong with the shape of a sweep.json (written by `sweep run`), or None."""
+    if not isinstance(meta, dict):
+        return f"a mapping expected, got {type(meta).__name__}"
+    for key, kind in (("name", str), ("aliases", list), ("points", list)):
+        if not isinstance(meta.get(key), kind):
+            return f"key {key!r} missing or not a {kind.__name__}"
+    for i, p in enumerate(meta["points"]):
+        if not isinstance(p, dict) or not isinstance(p.get("key"), str) or not isinstance(p.get("values"), dict):
+            return f"points[{i}] needs a key and values"
+    return None
 
 
 def final_status(done: dict | None, expected: bool, pdir: Path | None = None) -> str:
