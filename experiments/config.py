@@ -151,6 +151,12 @@ class RecordSpec(Strict):
         return v
 
 
+class CheckpointSpec(Strict):
+    """Engine checkpoints of a running point: every `every` s of wall time (null: never)."""
+
+    every: float | None = Field(300.0, ge=0)
+
+
 class Experiment(Strict):
     name: str
     description: str = ""
@@ -161,6 +167,7 @@ class Experiment(Strict):
     repeats: int = Field(1, ge=1)
     metrics: list[MetricSpec] = Field(default_factory=list)
     record: RecordSpec = Field(default_factory=RecordSpec)
+    checkpoint: CheckpointSpec = Field(default_factory=CheckpointSpec)
     expect_diverged: bool | list[dict[str, Any]] = Field(default_factory=list)
     profiles: dict[str, dict[str, Any]] = Field(default_factory=dict)
 
@@ -171,7 +178,8 @@ class Experiment(Strict):
         return self
 
 
-SUBMODELS: dict[str, type[BaseModel]] = {"sweep": Axis, "metrics": MetricSpec, "record": RecordSpec}
+SUBMODELS: dict[str, type[BaseModel]] = {"sweep": Axis, "metrics": MetricSpec, "record": RecordSpec,
+                                         "checkpoint": CheckpointSpec}
 AXIS_SUB = {"linspace": Span, "logspace": Span, "range": Steps}
 
 

@@ -44,7 +44,7 @@ def point_config(plan: Plan, p: Any, threads: int | None, arch: str = "cpu") -> 
     """What a point worker needs (config.json): the resolved scene, record, metrics, threads."""
     return {"key": p.key, "experiment": plan.name, "point": p.values, "label": p.label, "scene": p.scene,
             "scene_file": plan.scene_file, "record": plan.record, "metrics": plan.metric_specs, "arch": arch,
-            "threads": threads}
+            "threads": threads, "checkpoint": plan.experiment.checkpoint.model_dump()}
 
 
 def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int = 1, executor: str = "local",

@@ -1,0 +1,121 @@
+"""SIGKILL a quick sweep at random moments, again and again, then let it finish.
+
+After every kill: each unfinished point's run.nc reads back up to its `valid_frames` (every variable,
+times increasing), each finished point is intact (full checksums) and untouched by later attempts.
+At the end the resumed sweep equals an uninterrupted one, run file variables and metrics, bit for bit.
+The full harness (>= 20 kills) is `slow`; a short one (3 kills) runs by default.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from sweep_helpers import EXPERIMENT, SCENE, env, sweep, write
+
+from experiments import points
+from experiments.storage import open_run_file
+
+
+def _setup(tmp: Path, n_points: int) -> Path:
+    scene = copy.deepcopy(SCENE)
+    scene["time"].update({"duration": 1.0, "fps": 40, "fixed_dt": 5.0e-4})
+    scene["objects"]["block"]["sampling"]["count"] = 400
+    e = copy.deepcopy(EXPERIMENT)
+    e["sweep"] = [{"alias": "E", "path": "objects.block.material.E",
+                   "values": [2.0e4 * (1 + i) for i in range(n_points)]}]
+    e["record"] = {"fields": ["position", "velocity"], "every": 2}
+    e["checkpoint"] = {"every": 0.3}
+    return write(tmp, e, scene)
+
+
+def _check_partial(pdir: Path) -> int:
+    """The unfinished run file reads back up to its last flush; returns how many frames are valid."""
+    with open_run_file(pdir / "run.nc") as ds:
+        assert int(ds.attrs["complete"]) == 0
+        for name in ds.variables:
+            assert ds[name].values.shape == ds[name].shape  # every variable reads
+        t = ds["time"].values
+        assert len(t) == int(ds.attrs["valid_frames"]) and np.isfinite(t).all() and np.all(np.diff(t) > 0)
+        assert np.isfinite(ds["kinetic_energy"].values).all()
+        if ds.sizes["snapshot"]:
+            assert np.isfinite(ds["position"].values).all()
+        return len(t)
+
+
+def _stamps(pdir: Path) -> dict:
+    return {p.name: (p.stat().st_size, p.stat().st_mtime_ns) for p in pdir.iterdir() if p.name != points.LOG}
+
+
+def _kill_and_check(tmp: Path, f: Path, kills: int, rng: random.Random, window: tuple[float, float]) -> dict:
+    pts = tmp / "out" / "points"
+    finished: dict[str, dict] = {}
+    stats = {"kills": 0, "partial_checked": 0, "frames_seen": 0}
+    for _ in range(kills):
+        proc = subprocess.Popen([sys.executable, "-m", "experiments.cli", "run", str(f), "--out", "out"], cwd=tmp,
+                                env=env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                start_new_session=True)
+        time.sleep(rng.uniform(*window))
+        ended = proc.poll() is not None
+        if not ended:
+            os.killpg(proc.pid, signal.SIGKILL)
+            stats["kills"] += 1
+        proc.wait()
+        for pdir in sorted(pts.iterdir()) if pts.exists() else []:
+            done = points.read_done(pdir)
+            if done is not None:
+                assert points.damage(pdir, full=True) is None
+                stamps = _stamps(pdir)
+                assert finished.setdefault(pdir.name, stamps) == stamps  # complete points never rewritten
+            elif (pdir / "run.nc").exists():
+                stats["frames_seen"] += _check_partial(pdir)
+                stats["partial_checked"] += 1
+        if ended:
+            break
+    return stats
+
+
+def _compare(a: Path, b: Path) -> None:
+    keys = sorted(p.name for p in (a / "points").iterdir())
+    assert keys == sorted(p.name for p in (b / "points").iterdir())
+    for key in keys:
+        with open_run_file(a / "points" / key / "run.nc") as x, open_run_file(b / "points" / key / "run.nc") as y:
+            assert set(x.variables) == set(y.variables)
+            for name in x.variables:
+                u, v = x[name].values, y[name].values
+                assert u.shape == v.shape and np.array_equal(u, v, equal_nan=u.dtype.kind == "f"), (key, name)
+    sa, sb = pd.read_csv(a / "summary.csv"), pd.read_csv(b / "summary.csv")
+    cols = [c for c in sa.columns if c not in ("wall_time",)]
+    pd.testing.assert_frame_equal(sa[cols], sb[cols])
+
+
+def _harness(tmp: Path, n_points: int, kills: int, seed: int, window: tuple[float, float]) -> dict:
+    f = _setup(tmp, n_points)
+    rng = random.Random(seed)
+    stats = _kill_and_check(tmp, f, kills, rng, window)
+    r = sweep("run", f, "--out", "out", cwd=tmp, timeout=600)
+    assert r.returncode == 0, r.stderr
+    ref = sweep("run", f, "--out", "ref", cwd=tmp, timeout=600)
+    assert ref.returncode == 0, ref.stderr
+    _compare(tmp / "out", tmp / "ref")
+    return stats
+
+
+def test_short_kill_harness(tmp_path):
+    stats = _harness(tmp_path, n_points=1, kills=3, seed=13, window=(4.0, 9.0))
+    assert stats["kills"] >= 1
+
+
+@pytest.mark.slow
+def test_kill_harness_twenty_kills(tmp_path):
+    stats = _harness(tmp_path, n_points=4, kills=24, seed=2026, window=(2.0, 12.0))
+    assert stats["kills"] >= 20 and stats["partial_checked"] >= 5, stats
