@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import fcntl
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -28,6 +29,7 @@ from .storage import write_json_atomic, write_text_atomic
 Started = Callable[["Job"], None]
 Finished = Callable[["Job", dict], None]
 LOG_TAIL = 4000
+LOW_SPACE = 1 << 20  # bytes: a worker that died with less than this free on its disk died of a full disk
 
 
 @dataclass
@@ -82,7 +84,7 @@ def record_crash(pdir: Path, message: str, wall_time: float) -> dict:
     """The worker process ended without writing DONE: record the point as failed (a full or failing disk
     stops the sweep instead, with the point left unfinished for the rerun)."""
     tail = log_tail(pdir)
-    if disk_fault(tail):
+    if disk_fault(tail) or shutil.disk_usage(pdir).free < LOW_SPACE:
         raise StorageError(f"the disk failed while point {pdir.name} ran ({tail.strip().splitlines()[-1][-200:]})")
     try:
         write_text_atomic(pdir / points.ERROR, f"{message}\n\nworker output (tail):\n{tail}")

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import copy
+import os
+import signal
 
 import numpy as np
 import pytest
@@ -77,3 +79,19 @@ def test_checkpoint_of_another_scene_is_ignored(tmp_path):
     assert checkpoint.load(path, checkpoint.run_tag(spec.to_dict(), RECORD)) is None
     path.write_bytes(b"not a zip")
     assert checkpoint.load(path, "other") is None
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_signal_finishes_the_file_as_interrupted(tmp_path, sig):
+    spec = _spec()
+
+    def signal_at_3(frame):
+        if frame.index == 3:
+            os.kill(os.getpid(), sig)
+
+    with pytest.raises(KeyboardInterrupt):
+        run_scene(spec, tmp_path, record=RECORD, checkpoint_every=None, progress=signal_at_3)
+    with open_run_file(tmp_path / "run.nc") as ds:
+        assert ds.attrs["status"] == "interrupted" and int(ds.attrs["complete"]) == 0
+        assert ds.sizes["frame"] == 4 and np.isfinite(ds["total_energy"].values).all()
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the handler is put back
