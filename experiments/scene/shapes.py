@@ -108,8 +108,18 @@ class Polygon(Shape):
         self.dim = 2
         pair = crossing_edges(self.vertices)
         if pair is not None:
-            raise ValueError(f"vertices: edges {pair[0]} and {pair[1]} cross: the polygon intersects itself "
-                             "(give its vertices in order around the outline)")
+            inside = self._inside_area()
+            if abs(inside - self.measure) > CROSSING_TOLERANCE * max(inside, 1e-300):
+                raise ValueError(f"vertices: edges {pair[0]} and {pair[1]} cross: the polygon intersects itself "
+                                 f"(it encloses {inside:.4g}, its signed area is {self.measure:.4g}; give the "
+                                 "vertices in order around the outline)")
+
+    def _inside_area(self, n: int = 256) -> float:
+        """Area of the points the outline contains, counted on an n x n raster of its bounding box."""
+        lo, hi = self.local_bounds()
+        xs = [lo[k] + (np.arange(n) + 0.5) * (hi[k] - lo[k]) / n for k in range(2)]
+        grid = np.stack(np.meshgrid(*xs, indexing="ij"), axis=-1).reshape(-1, 2)
+        return float(self.contains(grid).mean() * np.prod(hi - lo))
 
     @cached_property
     def _path(self) -> MplPath:
@@ -128,6 +138,9 @@ class Polygon(Shape):
 
     def hull_points(self):
         return self.vertices
+
+
+CROSSING_TOLERANCE = 0.01  # a self-crossing outline is refused when it changes the enclosed area by more
 
 
 def crossing_edges(v: np.ndarray) -> tuple[int, int] | None:
