@@ -79,9 +79,9 @@ def _spacing_from_scene(scene: dict, dx: float, dim: int) -> float:
 
 def from_run(path: str | Path) -> FrameSource:
     """A lazy view of a stored run (position snapshots are read one at a time)."""
-    import xarray as xr
+    from ..storage import open_run_file
 
-    ds = xr.open_dataset(Path(path), engine="h5netcdf")
+    ds = open_run_file(Path(path))  # an unfinished run cut to its valid frames
     if "position" not in ds:
         ds.close()
         raise ValueError(f"{path}: the run stored no particle positions (record.fields lacks 'position')")
