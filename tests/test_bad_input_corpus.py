@@ -257,3 +257,24 @@ def test_set_into_logspace_changes_one_key(tmp_path):
                                        "sweep[0].logspace": {"start": 1e3, "stop": 1e5, "num": 3}}))
     plan = load_plan(f, sets={"sweep.E.logspace.num": 5})
     assert np.allclose([p.values["E"] for p in plan.points], np.geomspace(1e3, 1e5, 5))
+
+
+def test_read_only_out_is_stopped(tmp_path, monkeypatch, capsys):
+    """--out inside a read-only file system (a tmpfs mounted ro when this runs as root)."""
+    import os
+    import shutil
+    import subprocess
+
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    if os.geteuid() != 0 or not shutil.which("mount") or subprocess.run(
+            ["mount", "-t", "tmpfs", "-o", "ro,size=1m", "tmpfs", str(ro)]).returncode:
+        pytest.skip("needs root to mount a read-only tmpfs")
+    try:
+        monkeypatch.chdir(tmp_path)
+        f = _write_case(tmp_path, ("exp", {}))
+        rc, err = _run(tmp_path, ["run", f, "--out", ro / "out"], capsys)
+        assert rc == 2 and "not writable" in err and "--out" in err and "Traceback" not in err, err
+        assert not (ro / "out").exists()
+    finally:
+        subprocess.run(["umount", str(ro)])
