@@ -296,8 +296,8 @@ class RunWriter:
         """Flush the data written so far, then record how much of it is valid (and flush that)."""
         h = self.h5
         h.flush()
-        h.attrs["valid_frames"] = np.int64(self.n_frames)
-        h.attrs["valid_snapshots"] = np.int64(self.n_snapshots)
+        h.attrs.modify("valid_frames", np.int64(self.n_frames))  # in place: same type and size
+        h.attrs.modify("valid_snapshots", np.int64(self.n_snapshots))
         h.flush()
         if fsync or time.monotonic() - self._last_fsync > FSYNC_SECONDS:
             os.fsync(h.id.get_vfd_handle())
