@@ -108,7 +108,7 @@ def run_scene(spec: Any, out_dir: str | os.PathLike, *, record: Record | Mapping
         sim = spec.build(arch=arch, threads=threads)
         first, writer = 0, None
         saved = checkpoint.load(saver.path, tag) if run_path.is_file() else None
-        if saved is not None:
+        if saved is not None and saved.frame > 0:
             try:
                 sim.restore(saved.state)
                 writer = RunWriter.resume(run_path, sim, frames=saved.frame + 1, snapshots=saved.snapshots)
@@ -123,7 +123,7 @@ def run_scene(spec: Any, out_dir: str | os.PathLike, *, record: Record | Mapping
             substeps += int(frame.stats.substeps)
             writer.append(frame, sim, snapshot=frame.index % rec.every == 0 or frame.index == n_frames)
             frames += 1
-            if frame.index < n_frames:
+            if 0 < frame.index < n_frames:  # (frames(start=k) continues after frame k >= 1)
                 saver.maybe_save(sim, frame=frame.index, snapshots=writer.n_snapshots, substeps=substeps,
                                  before=writer.sync)
             if progress is not None:

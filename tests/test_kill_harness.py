@@ -52,6 +52,17 @@ def _check_partial(pdir: Path) -> int:
         return len(t)
 
 
+def _wait_for_a_running_point(pts: Path, proc: subprocess.Popen, since: float, timeout: float = 120) -> None:
+    """Until an unfinished point has a run file written after `since` (or the sweep ended)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and proc.poll() is None:
+        for pdir in pts.glob("*") if pts.exists() else []:
+            run = pdir / "run.nc"
+            if not (pdir / points.DONE).exists() and run.exists() and run.stat().st_mtime >= since - 1:
+                return
+        time.sleep(0.05)
+
+
 def _stamps(pdir: Path) -> dict:
     return {p.name: (p.stat().st_size, p.stat().st_mtime_ns) for p in pdir.iterdir() if p.name != points.LOG}
 
@@ -64,7 +75,8 @@ def _kill_and_check(tmp: Path, f: Path, kills: int, rng: random.Random, window: 
         proc = subprocess.Popen([sys.executable, "-m", "experiments.cli", "run", str(f), "--out", "out"], cwd=tmp,
                                 env=env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                                 start_new_session=True)
-        time.sleep(rng.uniform(*window))
+        _wait_for_a_running_point(pts, proc, time.time())
+        time.sleep(rng.uniform(*window))  # a random moment after a worker started writing
         ended = proc.poll() is not None
         if not ended:
             os.killpg(proc.pid, signal.SIGKILL)
@@ -111,11 +123,11 @@ def _harness(tmp: Path, n_points: int, kills: int, seed: int, window: tuple[floa
 
 
 def test_short_kill_harness(tmp_path):
-    stats = _harness(tmp_path, n_points=1, kills=3, seed=13, window=(4.0, 9.0))
-    assert stats["kills"] >= 1
+    stats = _harness(tmp_path, n_points=1, kills=3, seed=13, window=(0.0, 4.0))
+    assert stats["kills"] >= 1 and stats["partial_checked"] >= 1, stats
 
 
 @pytest.mark.slow
 def test_kill_harness_twenty_kills(tmp_path):
-    stats = _harness(tmp_path, n_points=4, kills=24, seed=2026, window=(2.0, 12.0))
+    stats = _harness(tmp_path, n_points=4, kills=24, seed=2026, window=(0.0, 5.0))
     assert stats["kills"] >= 20 and stats["partial_checked"] >= 5, stats
