@@ -24,6 +24,7 @@ SUMMARY_CSV = "summary.csv"
 METRICS_NC = "metrics.nc"
 OK, DIVERGED, EXPECTED, FAILED, PENDING, RUNNING = "ok", "diverged", "diverged (expected)", "failed", "pending", \
     "running"
+DAMAGED = "damaged"  # finished, but a file no longer matches its DONE record: redone by `sweep run`
 BAD = (FAILED, DIVERGED)  # statuses that make `sweep run` exit 1
 FIXED = ("status", "wall_time", "step_time", "substeps")
 TRAILING = ("diverged_check", "diverged_time", "point", "message")
@@ -34,13 +35,32 @@ def load_meta(sweep_dir: str | os.PathLike) -> dict:
     if not path.is_file():
         raise ConfigError(f"not a sweep directory (no {SWEEP_FILE}); run `sweep run` first", where=str(sweep_dir))
     try:
-        return read_json(path)
-    except (OSError, json.JSONDecodeError) as e:
+        meta = read_json(path)
+    except (OSError, json.JSONDecodeError, UnicodeDecodeError) as e:
         raise ConfigError(f"unreadable {SWEEP_FILE}: {e}", where=str(sweep_dir)) from None
+    problem = _meta_problem(meta)
+    if problem:
+        raise ConfigError(f"malformed {SWEEP_FILE}: {problem}; rerun `sweep run` on the experiment", where=str(path))
+    return meta
+
+
+def _meta_problem(meta: Any) -> str | None:
+    """What is wrong with the shape of a sweep.json (written by `sweep run`), or None."""
+    if not isinstance(meta, dict):
+        return f"a mapping expected, got {type(meta).__name__}"
+    for key, kind in (("name", str), ("aliases", list), ("points", list)):
+        if not isinstance(meta.get(key), kind):
+            return f"key {key!r} missing or not a {kind.__name__}"
+    for i, p in enumerate(meta["points"]):
+        if not isinstance(p, dict) or not isinstance(p.get("key"), str) or not isinstance(p.get("values"), dict):
+            return f"points[{i}] needs a key and values"
+    return None
 
 
 def final_status(done: dict | None, expected: bool, pdir: Path | None = None) -> str:
     if done is None:
+        if pdir is not None and points.damage(pdir) is not None:
+            return DAMAGED
         return RUNNING if pdir is not None and _locked(pdir) else PENDING
     s = done.get("status", FAILED)
     if s == DIVERGED and expected:

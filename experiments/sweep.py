@@ -51,7 +51,7 @@ def point_config(plan: Plan, p: Any, threads: int | None, arch: str = "cpu") -> 
     """What a point worker needs (config.json): the resolved scene, record, metrics, threads."""
     return {"key": p.key, "experiment": plan.name, "point": p.values, "label": p.label, "scene": p.scene,
             "scene_file": plan.scene_file, "record": plan.record, "metrics": plan.metric_specs, "arch": arch,
-            "threads": threads}
+            "threads": threads, "checkpoint": plan.experiment.checkpoint.model_dump()}
 
 
 def default_jobs(n_points: int, cpus: int | None = None) -> int:
@@ -91,6 +91,10 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int | None = None, ex
         todo = []
         for p in todo_points:
             pdir = points.point_dir(out, p.key)
+            problem = points.damage(pdir)
+            if problem is not None:
+                console.print(f"[red]damaged[/] point {p.key} ({escape(p.label)}): {escape(problem)}; redoing it",
+                              highlight=False, soft_wrap=True)
             points.prepare(pdir, point_config(plan, p, ex.threads))
             est = estimate(p.scene)
             todo.append(Job(key=p.key, dir=pdir, label=p.label, values=p.values, cost=est.work,

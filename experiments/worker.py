@@ -27,7 +27,8 @@ import traceback
 from contextlib import contextmanager
 from pathlib import Path
 
-from . import points
+from . import checkpoint, points
+from .errors import disk_fault
 from .provenance import collect as collect_provenance
 from .provenance import now
 from .runner import FAILED, RunOutcome, run_scene
@@ -88,8 +89,11 @@ def _run_locked(pdir: Path) -> dict:
 
         spec = load_scene(cfg["scene"], file=cfg.get("scene_file"))
         outcome = run_scene(spec, pdir, record=cfg.get("record"), threads=threads, arch=arch,
-                            metrics=cfg.get("metrics") or (), progress=count_stepping)
+                            metrics=cfg.get("metrics") or (), progress=count_stepping,
+                            checkpoint_every=(cfg.get("checkpoint") or {}).get("every", checkpoint.DEFAULT_EVERY))
     except Exception as err:  # scene did not load or build: record it as a failed point
+        if disk_fault(err):
+            raise
         outcome = RunOutcome(status=FAILED, run_path=None, wall_time=0.0, substeps=0,
                              message=f"{type(err).__name__}: {err}", traceback=traceback.format_exc(),
                              start_time=start, end_time=now())
