@@ -7,6 +7,7 @@ relative (dimensionless) unless the column says otherwise.
 Cases (one config each in configs/verification/):
   free_fall        x_n = x0 + v0 t + 1/2 g t (t + dt) (discrete, fixed dt) and 1/2 g t^2 (continuous)
   fixed_end_bar    uniform v0 bar glued to a sticky wall: v_com is a triangle wave of period 4 L / c
+  sine_bar         fixed-free bar started in its first mode v = v0 sin(pi x / 2L): period, v_com, displacement
   wave_front       step velocity at one end of a laterally confined strip: front at c_p
   elastic_column   settlement rho g H^2 / (2 M) and sigma_yy = -rho g (H - y), M = lambda + 2 mu
   spin_drift       spinning disk: angular momentum drift (APIC conserves it, PIC does not)
@@ -155,6 +156,57 @@ def fixed_end_bar(run: xr.Dataset, object: str | None = None, modulus: str = "ba
     return {"period_error": abs(period - P) / P, "vcom_error": float(np.sqrt(np.mean((v - v0 * triangle(t, P)) ** 2)))
             / abs(v0), "energy_error": float(np.max(np.abs(e - e[0])) / abs(e[0])), "period": period,
             "period_exact": P}
+
+
+# ---------------------------------------------------------------------- sine-mode bar
+def _sine_mode(o: dict, L: float) -> tuple[float, float]:
+    """(v0, k) of an object's sine `velocity_field` along x, checked to be the first mode of the bar fixed at
+    its left end x0 = position - L / 2: sin(pi (x - x0) / 2L)."""
+    f = o.get("velocity_field") or {}
+    if f.get("type") != "sine" or f.get("axis", "x") != "x":
+        raise ValueError("sine_bar: the object needs a velocity_field of type sine along x")
+    k = f["wavenumber"] if f.get("wavenumber") is not None else 2 * math.pi / f["wavelength"]
+    x0 = float(o["position"][0]) - 0.5 * L
+    if abs(k * 2 * L / math.pi - 1) > 1e-6 or abs(f.get("origin", 0.0) - x0) > 1e-9 or f.get("phase", 0.0) != 0:
+        raise ValueError(f"sine_bar: the field is not the first mode sin(pi (x - {x0:g}) / 2L) of the bar "
+                         f"(L = {L:g} m: wavelength 4 L, origin at the fixed end, phase 0)")
+    return float(f["amplitude"][0]), k
+
+
+@register("sine_bar", units={"period_error": "1", "vcom_error": "1", "displacement_error": "1",
+                             "energy_error": "1", "period": "s", "period_exact": "s", "max_cell_travel": "1"})
+def sine_bar(run: xr.Dataset, object: str | None = None, modulus: str = "bar") -> dict[str, float]:
+    """Bar of length L on [0, L] glued to a sticky wall at x = 0, free at x = L, started in its first mode
+    v = v0 sin(pi x / 2L) with no strain (Steffen et al. 2008). Exact (1D wave, c = sqrt(M / rho), linear
+    for a nu = 0 corotated bar at any amplitude): u(X, t) = (v0 / w) sin(pi X / 2L) sin(w t), w = pi c / 2L,
+    period 4 L / c, v_com = (2 v0 / pi) cos(w t).
+
+    `period` from the zero crossings of v_com; `period_error` |P - 4L/c| / (4L/c); `vcom_error` RMS over
+    frames of (v_com - exact) / (2 v0 / pi); `displacement_error` max over snapshots of the RMS over particles
+    of (u - exact) / (v0 / w), u = x - X with X the initial position; `energy_error` max |E - E0| / E0;
+    `max_cell_travel` the largest displacement amplitude v0 / w in cells (cell crossing adds quadrature error)."""
+    scene = scene_of(run)
+    i, _, o = _obj(run, scene, object)
+    L = float(o["shape"]["size"][0])
+    v0, k = _sine_mode(o, L)
+    c = math.sqrt(wave_modulus(o["material"], modulus) / float(o["material"]["density"]))
+    w, P = k * c, 4 * L / c
+    t = run["time"].values.astype(float)
+    v = run["com_velocity"].isel(object=i, axis=0).values.astype(float)
+    cr = _crossings(t, v)
+    period = 2.0 * float(np.mean(np.diff(cr))) if len(cr) >= 2 else (4.0 * cr[0] if len(cr) else math.nan)
+    amp = 2 * v0 / math.pi
+    vcom = float(np.sqrt(np.mean((v - amp * np.cos(w * t)) ** 2))) / abs(amp)
+    sel = run["object"].values == i
+    x = run["position"].isel(axis=0).values[:, sel].astype(np.float64)
+    ts = run["snapshot_time"].values.astype(float)
+    X = x[0] - float(o["position"][0]) + 0.5 * L  # material coordinate from the bar's fixed end
+    exact = (v0 / w) * np.sin(k * X)[None, :] * np.sin(w * ts)[:, None]
+    disp = float(np.max(np.sqrt(np.mean((x - x[0] - exact) ** 2, axis=1)))) / abs(v0 / w)
+    e = run["total_energy"].values.astype(float)
+    return {"period_error": abs(period - P) / P, "vcom_error": vcom, "displacement_error": disp,
+            "energy_error": float(np.max(np.abs(e - e[0])) / abs(e[0])), "period": period, "period_exact": P,
+            "max_cell_travel": abs(v0 / w) / float(run.attrs["dx"])}
 
 
 # ---------------------------------------------------------------------- wave front

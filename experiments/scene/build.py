@@ -29,7 +29,8 @@ def object_positions(spec: SceneSpec, name: str) -> np.ndarray:
 
 
 def initial_velocities(spec: SceneSpec, name: str, x: np.ndarray) -> np.ndarray:
-    """Rigid motion: the centre-of-mass velocity plus the spin omega x (x - com)."""
+    """Rigid motion (the centre-of-mass velocity plus the spin omega x (x - com)) plus the object's
+    `velocity_field` at the particle positions, if it has one."""
     o = spec.objects[name]
     v = np.zeros_like(x) + np.asarray(o.velocity if o.velocity is not None else [0.0] * spec.dim, float)
     r = x - x.mean(axis=0)
@@ -38,6 +39,8 @@ def initial_velocities(spec: SceneSpec, name: str, x: np.ndarray) -> np.ndarray:
         v += w * np.stack([-r[:, 1], r[:, 0]], axis=1)
     else:
         v += np.cross(np.asarray(o.angular_velocity, float), r)
+    if o.velocity_field is not None:
+        v += o.velocity_field.velocities(x)
     return v
 
 

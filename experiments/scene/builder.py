@@ -38,9 +38,11 @@ class Scene:
         self.data.setdefault("objects", {})
 
     def add_object(self, name: str, *, shape: dict, position, material, sampling: dict | None = None,
-                   velocity=None, color=None, rotation=None, angular_velocity=None) -> Scene:
+                   velocity=None, color=None, rotation=None, angular_velocity=None,
+                   velocity_field=None) -> Scene:
         entry = {"shape": shape, "position": position, "material": material, "sampling": sampling,
-                 "velocity": velocity, "color": color, "rotation": rotation, "angular_velocity": angular_velocity}
+                 "velocity": velocity, "color": color, "rotation": rotation, "angular_velocity": angular_velocity,
+                 "velocity_field": velocity_field}
         self.data["objects"][name] = {k: _plain(v) for k, v in entry.items() if v is not None}
         return self
 

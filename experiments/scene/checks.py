@@ -117,6 +117,9 @@ def _check_object(spec: SceneSpec, name: str, err) -> None:
         err(f"{where}.sampling", f"object has no particles: the shape ({shape.measure:.3g} m^{dim}) is too small "
                                  f"for the particle spacing; raise sampling.ppc or the grid resolution")
         return
+    if o.velocity_field is not None:
+        for key, message in o.velocity_field.problems(dim, spec.positions(name)):
+            err(".".join(filter(None, (f"{where}.velocity_field", key))), message)
     per_cell = n * spec.dx**dim / shape.measure
     if per_cell < MIN_PPC:
         warnings.warn(f"{where}: only {per_cell:.2g} particles per cell ({n} particles in "

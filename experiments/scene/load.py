@@ -14,7 +14,7 @@ from pydantic import BaseModel, ValidationError
 from experiments.errors import ConfigError, ConfigErrors
 from experiments.overrides import apply_sets, deep_merge
 
-from . import materials, schema, shape_specs
+from . import materials, schema, shape_specs, velocity_fields
 from .schema import SceneSpec
 from .validation import config_errors
 
@@ -50,7 +50,8 @@ def _vocabulary() -> set[str]:
     words: set[str] = set(materials.material_fields())
     mods = [schema.DomainSpec, schema.WallSpec, schema.WallsSpec, schema.TimeSpec, schema.NumericsSpec,
             schema.SamplingSpec, schema.ObjectSpec, schema.EmitterSpec, schema.SceneSpec]
-    mods += [v for v in vars(shape_specs).values() if isinstance(v, type) and issubclass(v, BaseModel)]
+    mods += [v for m in (shape_specs, velocity_fields) for v in vars(m).values()
+             if isinstance(v, type) and issubclass(v, BaseModel)]
     for m in mods:
         words |= set(m.model_fields)
     return words | {"profiles"}

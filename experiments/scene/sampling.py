@@ -1,7 +1,9 @@
 """Seeded particle sampling inside a placed shape at a given number density.
 
 Methods: ``jitter`` (a lattice of spacing s with a random global offset and each point moved by up to a
-quarter spacing: even coverage, expected count exactly V / s^d), ``random`` (uniform, exactly
+quarter spacing: even coverage, expected count exactly V / s^d), ``lattice`` (the same lattice with no offset
+and no jitter, points at the centres of the s-cells of the shape's bounding box: a box whose sides are whole
+multiples of s is filled exactly and symmetrically, the quadrature of convergence studies), ``random`` (uniform, exactly
 round(V / s^d) points) and ``poisson`` (Poisson-disk via scipy.stats.qmc.PoissonDisk, thinned to the
 same count). The same arguments always give the same particles.
 """
@@ -13,7 +15,7 @@ from scipy.stats import qmc
 
 from .shapes import Placed
 
-METHODS = ("jitter", "random", "poisson")
+METHODS = ("jitter", "lattice", "random", "poisson")
 JITTER = 0.25  # each lattice point moves uniformly by up to this fraction of the spacing per axis
 POISSON_FILL = 0.61  # maximal Poisson-disk fill: about 0.61 / r^d points per unit measure (d = 2, 3)
 
@@ -31,7 +33,8 @@ def sample(shape: Placed, spacing: float, method: str = "jitter", seed: int = 0)
         raise ValueError(f"method: must be one of {METHODS}, got {method!r}")
     rng = np.random.default_rng(seed)
     lo, hi = shape.sampling_box()
-    local = {"jitter": _jitter, "random": _random, "poisson": _poisson}[method](shape, lo, hi, spacing, rng)
+    sampler = {"jitter": _jitter, "lattice": _lattice, "random": _random, "poisson": _poisson}[method]
+    local = sampler(shape, lo, hi, spacing, rng)
     return shape.to_world(local)
 
 
@@ -49,6 +52,13 @@ def _jitter(shape, lo, hi, s, rng):
     axes = [np.arange(lo[d] - s + offset[d], hi[d] + s, s) for d in range(dim)]
     grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, dim)
     grid = grid + rng.uniform(-JITTER * s, JITTER * s, grid.shape)
+    return _inside(shape, grid)
+
+
+def _lattice(shape, lo, hi, s, rng):
+    n = np.maximum(np.round((hi - lo) / s + 1e-9).astype(int), 1)  # s-cells per axis (a partial last one kept)
+    axes = [lo[d] + s * (0.5 + np.arange(n[d] + 1)) for d in range(shape.dim)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, shape.dim)
     return _inside(shape, grid)
 
 

@@ -16,6 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationInfo, 
 
 from .materials import MaterialSpec
 from .shape_specs import ShapeSpec
+from .velocity_fields import VelocityFieldSpec
 
 Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
@@ -124,11 +125,11 @@ class NumericsSpec(Strict):
 
 
 class SamplingSpec(Strict):
-    """`ppc` particles per grid cell (default 4) or a total `count`; method jitter | random | poisson."""
+    """`ppc` particles per grid cell (default 4) or a total `count`; method jitter | lattice | random | poisson."""
 
     ppc: Positive | None = None
     count: int | None = Field(None, ge=1)
-    method: Literal["jitter", "random", "poisson"] = "jitter"
+    method: Literal["jitter", "lattice", "random", "poisson"] = "jitter"
     seed: int = 0
 
     @model_validator(mode="after")
@@ -148,6 +149,7 @@ class ObjectSpec(Strict):
     material: MaterialSpec
     velocity: Vector | None = None  # m/s of the centre of mass; default rest
     angular_velocity: float | Vector = 0.0  # rad/s about the centre of mass; 3D: a vector
+    velocity_field: VelocityFieldSpec | None = None  # m/s added to the rigid motion (sine, linear, expression)
     color: str | None = None
 
     @field_validator("color", mode="before")
