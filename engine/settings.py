@@ -95,9 +95,13 @@ class Numerics:
     """Discretisation choices (all structural).
 
     kernel: "quadratic" or "cubic" B-spline. transfer: "apic" (MLS-MPM, default), "pic" or "flip"
-    (flip_ratio blends FLIP with PIC). precision: "f32" or "f64". scatter: how P2G avoids write races:
-    "colored" bins particles into slabs and scatters alternate slabs lock-free (fast on CPUs), "atomic" uses
-    atomic adds (GPUs); "auto" picks by arch.
+    (flip_ratio blends FLIP with PIC). precision: "f32" or "f64". boundary: how sticky and slip walls act on
+    the grid: "nodes" zeroes the constrained velocity on the wall nodes (at and beyond the face), "image"
+    also folds the wall nodes' mass and momentum onto their mirror nodes inside and reads the wall nodes as
+    the mirror image (odd for sticky, normal-odd for slip), so the wall condition holds exactly at the face
+    and smooth solutions converge at second order; frictional slip walls need "nodes". scatter: how P2G
+    avoids write races: "colored" bins particles into slabs and scatters alternate slabs lock-free (fast on
+    CPUs), "atomic" uses atomic adds (GPUs); "auto" picks by arch.
     """
 
     kernel: str = "quadratic"
@@ -105,8 +109,11 @@ class Numerics:
     flip_ratio: float = 0.95
     precision: str = "f32"
     scatter: str = "auto"  # auto | colored (lock-free, CPU) | atomic (atomic adds, GPU)
+    boundary: str = "nodes"  # nodes | image (sticky and slip walls as mirror images)
 
     def __post_init__(self) -> None:
+        if self.boundary not in ("nodes", "image"):
+            raise ValueError(f"boundary: must be 'nodes' or 'image', got {self.boundary!r}")
         if self.scatter not in ("auto", "colored", "atomic"):
             raise ValueError(f"scatter: must be 'auto', 'colored' or 'atomic', got {self.scatter!r}")
         if self.kernel not in ("quadratic", "cubic"):

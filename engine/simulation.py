@@ -17,7 +17,7 @@ from . import runtime
 from .errors import SimulationDiverged
 from .materials import Kind
 from .particles import Emitter, ParticleSet
-from .settings import Domain, Numerics, TimeStepping, Walls
+from .settings import WALL_TYPES, Domain, Numerics, TimeStepping, Walls
 from .solver import CI, DI, SLAB_WIDTH, Sizes, Structure, get_solver, slab_budget
 
 MASS_MODELS = ("consistent", "legacy")
@@ -81,7 +81,7 @@ class Simulation:
         self.structure = Structure(
             dim=dim, kernel=self.numerics.kernel, transfer=self.numerics.transfer, kinds=tuple(kinds),
             viscous=any(getattr(m.material, "viscosity", 0) > 0 for m in [*self.objects, *self.emitters]),
-            emitters=bool(self.emitters), scatter=self._scatter(arch))
+            emitters=bool(self.emitters), scatter=self._scatter(arch), wall_images=self._wall_images())
         n0 = sum(o.n for o in self.objects)
         self._emit_caps = [e.capacity or self._default_capacity(e, emitter_duration) for e in self.emitters]
         capacity = n0 + sum(self._emit_caps)
@@ -104,6 +104,15 @@ class Simulation:
                               + first["mass"] * float(np.linalg.norm(self.gravity)) * max(domain.size))
 
     # ------------------------------------------------------------------ set-up
+    def _wall_images(self) -> bool:
+        """Whether sticky and slip walls act as mirror images (numerics.boundary 'image')."""
+        if self.numerics.boundary != "image":
+            return False
+        codes, mus = self.walls.table(self.domain.dim)
+        if any(c == WALL_TYPES["slip"] and mu > 0 for c, mu in zip(codes, mus, strict=True)):
+            raise ValueError("boundary: 'image' walls have no friction; a slip wall with friction needs 'nodes'")
+        return True
+
     def _scatter(self, arch: str) -> str:
         if self.numerics.scatter != "auto":
             return self.numerics.scatter

@@ -41,6 +41,7 @@ class Structure:
     viscous: bool
     emitters: bool
     scatter: str = "colored"  # colored: lock-free P2G over binned slabs (CPU); atomic: atomic adds (GPU)
+    wall_images: bool = False  # sticky and slip walls as mirror images (Numerics.boundary "image")
 
     @property
     def stencil(self) -> int:
@@ -190,6 +191,57 @@ class Solver:
                     0.5 * r2**3 - r2**2 + 2.0 / 3.0, (fx - 1.0) ** 3 / 6.0]
 
         weights = quadratic_weights if quadratic else cubic_weights
+        images = st.wall_images  # sticky and slip walls as mirror images (Numerics.boundary "image")
+
+        @ti.func
+        def mirror_of(I_, d: ti.template()):
+            """(side, mirror index along d) of a node beyond a sticky or slip wall on axis d, else (-1, I_[d]):
+            the node 2 f - i, reflected about the face node f."""
+            lo_node, hi_node = pad[None], grid_n[None][d] - 2 - pad[None]
+            side, m = -1, I_[d]
+            if I_[d] < lo_node and wall_type[2 * d] != 2:
+                side, m = 2 * d, 2 * lo_node - I_[d]
+            elif I_[d] > hi_node and wall_type[2 * d + 1] != 2:
+                side, m = 2 * d + 1, 2 * hi_node - I_[d]
+            return side, m
+
+        @ti.func
+        def image(vec, side, d: ti.template()):
+            """The wall image of a vector: odd for sticky walls, normal component odd for slip walls."""
+            out = -vec
+            if wall_type[side] == 1:
+                out = vec
+                out[d] = -vec[d]
+            return out
+
+        @ti.func
+        def wall_read(field: ti.template(), node):
+            """field[node], or with image walls the image of its mirror node when node lies beyond a wall."""
+            g = field[node]
+            if ti.static(images):
+                mn = node
+                sides = ti.Vector([-1] * dim)
+                for d in ti.static(range(dim)):  # corners: reflected about every wall they lie beyond
+                    side, m = mirror_of(mn, d)
+                    sides[d] = side
+                    mn[d] = m
+                g = field[mn]
+                for d in ti.static(range(dim)):
+                    if sides[d] >= 0:
+                        g = image(g, sides[d], d)
+            return g
+
+        @ti.func
+        def fold_node(I_, d: ti.template(), dt):
+            """Image walls: add the image of a wall node's mass and momentum (with its gravity impulse mirrored
+            too) to its mirror node, so that the nodes inside see the body and its mirror image."""
+            side, m = mirror_of(I_, d)
+            if side >= 0 and grid_m[I_] > 0:
+                mn = I_
+                mn[d] = m
+                impulse = dt * grid_m[I_] * gravity[None]
+                grid_v[mn] += image(grid_v[I_] + impulse, side, d) - impulse
+                grid_m[mn] += grid_m[I_]
 
         @ti.func
         def stencil_of(p):
@@ -330,6 +382,14 @@ class Solver:
                             p2g_particle(order[j], dt, dx, D_inv, False)
             for p in range(n_binned[None], n_active[None]):  # not yet binned (or GPU): atomic adds
                 p2g_particle(p, dt, dx, D_inv, True)
+            if ti.static(images):  # fold the wall nodes onto their mirrors, one axis after the other
+                for d in ti.static(range(dim)):
+                    if ti.static(dim == 2):
+                        for i, j in ti.ndrange(grid_n[None][0], grid_n[None][1]):
+                            fold_node(ti.Vector([i, j]), d, dt)
+                    else:
+                        for i, j, k in ti.ndrange(grid_n[None][0], grid_n[None][1], grid_n[None][2]):
+                            fold_node(ti.Vector([i, j, k]), d, dt)
             if ti.static(dim == 2):  # grid update and walls, over the real grid (no index arithmetic)
                 for i, j in ti.ndrange(grid_n[None][0], grid_n[None][1]):
                     update_node(ti.Vector([i, j]), dt)
@@ -348,11 +408,11 @@ class Solver:
                     wt = 1.0
                     for d in ti.static(range(dim)):
                         wt *= w[offset[d]][d]
-                    g = grid_v[base + offset]
+                    g = wall_read(grid_v, base + offset)
                     new_v += wt * g
                     new_C += (D_inv * wt) * g.outer_product(dpos)
                     if ti.static(flip):
-                        dv += wt * (g - grid_v0[base + offset])
+                        dv += wt * (g - wall_read(grid_v0, base + offset))
                 x[p] += dt * new_v
                 if ti.static(flip):
                     r = flip_ratio[None]
