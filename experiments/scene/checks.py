@@ -10,7 +10,7 @@ import numpy as np
 
 from experiments.errors import ConfigError, ConfigErrors
 
-from .schema import SceneSpec
+from .schema import SIDES, SceneSpec
 
 TOL = 1e-9
 
@@ -46,6 +46,11 @@ def check_scene(spec: SceneSpec) -> None:
         for side in ("back", "front"):
             if getattr(spec.walls, side) is not None:
                 err(f"walls.{side}", "only exists in 3D (2D sides: left right bottom top)")
+    if spec.numerics.boundary == "image":
+        for side in SIDES[: 2 * dim]:
+            if spec.walls.side(side).type == "slip" and spec.walls.side(side).friction > 0:
+                err(f"walls.{side}.friction", "image walls have no friction: a slip wall with friction needs "
+                                              "numerics.boundary 'nodes'")
     for name in spec.objects:
         if not _name_ok(name):
             err(f"objects.{name}", "object names may use only letters, digits, '_' and '-'")

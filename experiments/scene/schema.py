@@ -122,6 +122,7 @@ class NumericsSpec(Strict):
     flip_ratio: float = Field(0.95, ge=0, le=1)
     precision: Literal["f32", "f64"] = "f32"
     mass_model: Literal["consistent", "legacy"] = "consistent"
+    boundary: Literal["nodes", "image"] = "nodes"  # sticky/slip walls on the wall nodes, or as mirror images
 
 
 class SamplingSpec(Strict):
