@@ -2,7 +2,10 @@
 # H = 0.5 m between slip side walls on a slip floor (uniaxial strain), gravity switched on at t = 0.
 # Static answer: top settlement rho g H^2 / (2 M) = 9.11 mm with M = lambda + 2 mu = 1.346e5 Pa, and
 # sigma_yy = -rho g (H - y). The undamped column oscillates about it with period 4 H / c_p = 0.172 s;
-# the metric averages over two whole periods (0.345 s).
+# the metric averages over two whole periods (0.345 s). The particles sit on a regular lattice and the slip
+# walls act as mirror images (`numerics.boundary: image`): with jittered particles and walls on their nodes
+# only, the floor sits ~0.2 dx below y = 0 and the settlement converged at order 0.3-0.7 (profile `nodes`;
+# docs/verification.md).
 name: verification-elastic_column
 description: "elastic column: self-weight settlement and stress profile against uniaxial-strain statics"
 scene:
@@ -11,11 +14,12 @@ scene:
   gravity: [0.0, -9.81]
   walls: {default: {type: slip}, top: {type: separate}}
   time: {duration: 0.36, fps: 400, cfl: 0.4}
+  numerics: {boundary: image}
   objects:
     column:
       shape: {type: box, size: [0.25, 0.5]}
       position: [0.125, 0.25]
-      sampling: {ppc: 4, seed: 1}
+      sampling: {ppc: 4, method: lattice}
       material: {type: elastic, E: 1.0e5, nu: 0.3, density: 1000}
 sweep:
   - {alias: n_grid, path: domain.n_grid, values: [8, 16, 32, 64]}
@@ -25,6 +29,10 @@ metrics:
 record: {fields: [position], every: 1}
 profiles:
   full: {}
+  nodes:  # the set-up before: jittered particles, walls on their nodes only
+    scene:
+      numerics: {boundary: nodes}
+      objects: {column: {sampling: {method: jitter, seed: 1}}}
   quick:
     sweep:
       n_grid: {values: [8, 16]}

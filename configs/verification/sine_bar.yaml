@@ -6,6 +6,9 @@
 # v_com = (2 v0 / pi) cos(w t). v0 = 0.01 m/s: strain amplitude v0 / c = 0.3 %, displacement amplitude
 # v0 / w = 1.5 mm (0.19 cells at n_grid 128). Particles on a regular lattice (`sampling.method: lattice`),
 # so that the particles fill the bar exactly; the refinement raises ppc with resolution (4, 9, 16, 36).
+# `numerics.boundary: image` makes the sticky wall a mirror image, so that u = 0 holds at the face (on the
+# wall nodes alone it holds ~0.19 dx behind it: first order, profile `nodes`); f64, because in f32 the
+# round-off of 1e-6 strain increments per step floors the displacement error near 4e-3 (docs/verification.md).
 name: verification-sine_bar
 description: "sine-mode bar: period, centre-of-mass velocity and displacement against the first-mode solution"
 scene:
@@ -14,6 +17,7 @@ scene:
   gravity: [0.0, 0.0]
   walls: {default: {type: separate}, left: {type: sticky}}
   time: {duration: 1.45, fps: 100, cfl: 0.4}
+  numerics: {boundary: image, precision: f64}
   objects:
     bar:
       shape: {type: box, size: [0.75, 0.125]}
@@ -30,6 +34,8 @@ metrics:
 record: {fields: [position], every: 5}
 profiles:
   full: {}
+  nodes:  # the wall on its nodes only (the engine default): the fixed end sits ~0.19 dx behind the face
+    scene: {numerics: {boundary: nodes}}
   quick:
     sweep:
       n_grid: {values: [16, 32]}
@@ -37,7 +43,7 @@ profiles:
   # the same mode in a free-free bar of length 2 L centred at x = 1 (the halves `left` and `bar`, one body):
   # by symmetry its centre is a displacement node, so `bar` is the fixed-free bar above with no wall at all
   # (the same dx as the full profile: n_grid doubles with the domain)
-  free_free:
+  free_free: &free_free
     scene:
       domain: {size: [2.0, 0.5]}
       walls: {left: {type: separate}}
@@ -54,3 +60,9 @@ profiles:
     sweep:
       n_grid: {values: [32, 64, 128, 256]}
       ppc_left: {path: objects.left.sampling.ppc, values: [4, 9, 16, 36], zip: refine}
+  quick_free_free:
+    <<: *free_free
+    sweep:
+      n_grid: {values: [32, 64]}
+      ppc: {values: [4, 9]}
+      ppc_left: {path: objects.left.sampling.ppc, values: [4, 9], zip: refine}
