@@ -45,14 +45,18 @@ CASES = {
                                      "4 L / c, c = sqrt(E / rho), nu = 0"),
     "fixed-end bar: v_com, 4 ppc": ("fixed_end_bar", "bar.vcom_error", "ppc == 4", "triangle wave, period 4 L / c"),
     "fixed-end bar: v_com, 9 ppc": ("fixed_end_bar", "bar.vcom_error", "ppc == 9", "triangle wave, period 4 L / c"),
+    "sine bar: period, ppc 4-36, image wall": ("sine_bar", "sine.period_error", "n_grid > 0",
+                                               "4 L / c, first mode (Steffen et al. 2008)"),
+    "sine bar: displacement, ppc 4-36, image wall": ("sine_bar", "sine.displacement_error", "n_grid > 0",
+                                                     "u = (v0 / w) sin(pi X / 2L) sin(w t)"),
     "P-wave front speed": ("wave_front", "wave.speed_error", "n_grid > 0", "c_p = sqrt((lambda + 2 mu) / rho)"),
     "P-wave speed from momentum": ("wave_front", "wave.momentum_speed_error", "n_grid > 0",
                                    "p = m v0 (1 - c_p t / L)"),
-    "elastic column: settlement, 4 ppc": ("elastic_column", "col.settlement_error", "ppc == 4",
+    "elastic column: settlement, 4 ppc (lattice, image walls)": ("elastic_column", "col.settlement_error", "ppc == 4",
                                           "rho g H^2 / (2 M), M = lambda + 2 mu"),
-    "elastic column: settlement, 9 ppc": ("elastic_column", "col.settlement_error", "ppc == 9",
+    "elastic column: settlement, 9 ppc (lattice, image walls)": ("elastic_column", "col.settlement_error", "ppc == 9",
                                           "rho g H^2 / (2 M), M = lambda + 2 mu"),
-    "elastic column: stress profile, 9 ppc": ("elastic_column", "col.stress_error", "ppc == 9",
+    "elastic column: stress profile, 9 ppc (lattice, image walls)": ("elastic_column", "col.stress_error", "ppc == 9",
                                               "sigma_yy = -rho g (H - y)"),
     "spinning disk, APIC: L drift": ("spinning_disk", "spin.angular", "transfer == 'apic'", "L conserved"),
     "spinning disk, PIC (control): L drift": ("spinning_disk", "spin.angular", "transfer == 'pic'", "L conserved"),
@@ -91,13 +95,14 @@ fig, ax = plt.subplots(figsize=(7, 5))
 for label, (case, col, query, ref) in CASES.items():
     df = pd.read_csv(REF / f"verification_{case}.csv").query(query)
     df = df[(df["status"] == "ok") & (df[col] > 0)].sort_values("n_grid")
-    if "PIC" in label or "discrete" in label or "APIC" in label or "4 ppc" in label:
-        continue  # a failing control and a round-off floor: no convergence to show
+    if "PIC" in label or "discrete" in label or "APIC" in label or "fixed-end bar: v_com, 4" in label or \
+            "fixed-end bar: period, 4" in label or "column: settlement, 4" in label:
+        continue  # a failing control, a round-off floor, the 4 ppc duplicates: no convergence to show
     size0 = 0.25 if case == "elastic_column" else 1.0  # domain width (m): dx = size0 / n_grid
     ax.loglog(size0 / df["n_grid"], df[col], "o-", label=label)
 h = np.array([1 / 16, 1 / 256])
 ax.loglog(h, 0.02 * (h / h[0]), "k--", lw=0.8, label="order 1")
-ax.loglog(h, 0.02 * (h / h[0]) ** 2, "k:", lw=0.8, label="order 2")
+ax.loglog(h, 0.002 * (h / h[0]) ** 2, "k:", lw=0.8, label="order 2")
 ax.set_xlabel("dx (m)")
 ax.set_ylabel("relative error")
 ax.set_title("Verification cases: error against resolution")

@@ -63,6 +63,33 @@ def test_fixed_end_bar(run_quick):
     assert fine["bar.vcom_error"] < 0.12
 
 
+def test_sine_bar(run_quick):
+    df = run_quick("sine_bar").sort_values("n_grid")
+    fine = df.iloc[-1]
+    # first axial mode of the fixed-free bar (Steffen et al. 2008), image walls, lattice particles, f64: the
+    # period and the displacement converge at second order (measured 0.17 % -> 0.043 %, order 2.0; 0.024 ->
+    # 0.0064 of the amplitude, order 1.9); with the wall on its nodes only both are first order (1.6 % -> 0.8 %)
+    order_p, _ = observed_order(1.0 / df["n_grid"], df["sine.period_error"])
+    order_u, _ = observed_order(1.0 / df["n_grid"], df["sine.displacement_error"])
+    assert order_p > 1.8 and order_u > 1.7
+    assert fine["sine.period_error"] < 1e-3 and fine["sine.displacement_error"] < 0.01
+    # v_com = (2 v0 / pi) cos(w t) within 2 % of its amplitude (measured 1.1 %)
+    assert fine["sine.vcom_error"] < 0.02
+
+
+def test_sine_bar_image_wall_is_the_symmetry_plane(run_quick, tmp_path):
+    """With image walls the sticky end is exactly the centre of a free-free bar twice as long (no wall at
+    all, profile quick_free_free: the same dx)."""
+    fixed = run_quick("sine_bar").sort_values("n_grid")
+    r = sweep("run", CONFIGS / "sine_bar.yaml", "--profile", "quick_free_free", "--jobs", "1", "--out", tmp_path,
+              cwd=ROOT, timeout=240)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    free = pd.read_csv(tmp_path / "summary.csv").sort_values("n_grid")
+    assert (free["n_grid"].to_numpy() == 2 * fixed["n_grid"].to_numpy()).all()
+    for col in ("sine.period_error", "sine.displacement_error", "sine.vcom_error"):  # measured equal to 0.1 %
+        assert fixed[col].to_numpy() == pytest.approx(free[col].to_numpy(), rel=0.02), col
+
+
 def test_wave_front(run_quick):
     df = run_quick("wave_front").sort_values("n_grid")
     fine = df.iloc[-1]
@@ -78,9 +105,9 @@ def test_wave_front(run_quick):
 
 def test_elastic_column(run_quick):
     df = run_quick("elastic_column").sort_values("n_grid")
-    # settlement rho g H^2 / (2 M): measured 3.5-3.8 % high at n_grid 8-16 with 4 ppc (particle quadrature
-    # softens the column; 2.2 % at n_grid 32, 1.9 % with 9 ppc): 5 % bound
-    assert (df["col.settlement_error"] < 0.05).all()
+    # settlement rho g H^2 / (2 M) with lattice particles and image walls: measured 0.22 % at n_grid 8 with
+    # 4 ppc (3.5-3.8 % with jittered particles and walls on their nodes, profile `nodes`): 0.6 % bound
+    assert (df["col.settlement_error"] < 0.006).all()
     # the measured settlement is the static one, not the peak of the ringing (2x): within 5 % of 9.11 mm
     assert df["col.settlement"].to_numpy() == pytest.approx(df["col.settlement_exact"].to_numpy(), rel=0.05)
     # sigma_yy = -rho g (H - y) from M du/dy of the averaged displacements: RMS within 3 % of rho g H
