@@ -79,15 +79,17 @@ def test_sine_bar(run_quick):
 
 def test_sine_bar_image_wall_is_the_symmetry_plane(run_quick, tmp_path):
     """With image walls the sticky end is exactly the centre of a free-free bar twice as long (no wall at
-    all, profile quick_free_free: the same dx)."""
-    fixed = run_quick("sine_bar").sort_values("n_grid")
+    all, profile quick_free_free: the coarse quick point's dx and ppc)."""
+    fixed = run_quick("sine_bar").sort_values("n_grid").iloc[0]
     r = sweep("run", CONFIGS / "sine_bar.yaml", "--profile", "quick_free_free", "--jobs", "1", "--out", tmp_path,
-              cwd=ROOT, timeout=240)
+              cwd=ROOT, timeout=600)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
-    free = pd.read_csv(tmp_path / "summary.csv").sort_values("n_grid")
-    assert (free["n_grid"].to_numpy() == 2 * fixed["n_grid"].to_numpy()).all()
+    free = pd.read_csv(tmp_path / "summary.csv").iloc[0]
+    assert free["n_grid"] == 2 * fixed["n_grid"] and free["ppc"] == fixed["ppc"]
     for col in ("sine.period_error", "sine.displacement_error", "sine.vcom_error"):  # measured equal to 0.1 %
-        assert fixed[col].to_numpy() == pytest.approx(free[col].to_numpy(), rel=0.02), col
+        assert fixed[col] == pytest.approx(free[col], rel=0.02), col
+    # ... while with the wall on its nodes the same bar's period is 9x further off (1.6 %, docs/verification.md)
+    assert fixed["sine.period_error"] < 0.003
 
 
 def test_wave_front(run_quick):

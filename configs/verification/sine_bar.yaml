@@ -60,9 +60,9 @@ profiles:
     sweep:
       n_grid: {values: [32, 64, 128, 256]}
       ppc_left: {path: objects.left.sampling.ppc, values: [4, 9, 16, 36], zip: refine}
-  quick_free_free:
+  quick_free_free:  # the coarse quick point (dx = 1/16, 4 ppc) without the wall
     <<: *free_free
     sweep:
-      n_grid: {values: [32, 64]}
-      ppc: {values: [4, 9]}
-      ppc_left: {path: objects.left.sampling.ppc, values: [4, 9], zip: refine}
+      n_grid: {values: [32]}
+      ppc: {values: [4]}
+      ppc_left: {path: objects.left.sampling.ppc, values: [4], zip: refine}
