@@ -91,7 +91,8 @@ for case, col in [("fixed_end_bar", "bar.vcom_error"), ("elastic_column", "col.s
 pd.concat(rows, axis=1)'''
 
 VERIFY_FIG = '''\
-fig, ax = plt.subplots(figsize=(7, 5))
+fig, ax = plt.subplots(figsize=(10, 5))
+ax.set_prop_cycle(color=plt.cm.tab20.colors)
 for label, (case, col, query, ref) in CASES.items():
     df = pd.read_csv(REF / f"verification_{case}.csv").query(query)
     df = df[(df["status"] == "ok") & (df[col] > 0)].sort_values("n_grid")
@@ -106,9 +107,8 @@ ax.loglog(h, 0.002 * (h / h[0]) ** 2, "k:", lw=0.8, label="order 2")
 ax.set_xlabel("dx (m)")
 ax.set_ylabel("relative error")
 ax.set_title("Verification cases: error against resolution")
-ax.legend(fontsize=7)
-fig.tight_layout()
-fig.savefig(FIG / "verification_convergence.png", dpi=120)'''
+ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+fig.savefig(FIG / "verification_convergence.png", dpi=120, bbox_inches="tight")'''
 
 # ---------------------------------------------------------------------- speed against error notebook
 SPEED_LOAD = '''\
