@@ -46,12 +46,12 @@ def test_image_floors_slip_and_stick_like_node_floors():
     """A block sliding at 1 m/s keeps its speed on an image slip floor and is stopped by an image sticky floor."""
     import numpy as np
 
-    def slide(wall):
+    def slide(wall, **numerics):
         pos = _lattice((0.1, 0.0), (0.2, 0.05), 16)
         obj = ParticleSet("slider", pos, make_material("elastic", E=5e5, nu=0.3), volume=0.01,
                           velocities=np.array([1.0, 0.0]))
         sim = Simulation(Domain(dim=2, size=(1.0, 0.5), n_grid=64), [obj], walls=Walls(bottom=Wall(wall)),
-                         numerics=Numerics(boundary="image"))
+                         numerics=Numerics(boundary="image", **numerics))
         sim.advance(0.2)
         d = sim.diagnostics()
         return d["object_velocity"][0], d["object_bbox_min"][0, 1], d["mass"]
@@ -59,17 +59,18 @@ def test_image_floors_slip_and_stick_like_node_floors():
     (u, v), y_min, m = slide("slip")
     assert u == pytest.approx(1.0, abs=0.02) and abs(v) < 0.02  # no friction, no bounce
     assert y_min > -0.1 / 64 and m == pytest.approx(0.01 * 1000, rel=1e-5)  # nothing sinks into the floor
-    (u, _), _, _ = slide("sticky")
+    (u, _), _, _ = slide("sticky", kernel="cubic", transfer="flip")  # the cubic stencil and FLIP's grid read
     assert abs(u) < 0.5
 
 
-def test_3d_cube_rests_on_an_image_floor_with_cubic_flip():
-    """The 3D path, cubic stencil and FLIP's second grid read: a cube set on a sticky image floor stays put."""
+@pytest.mark.slow  # a 3D compile: ~4 min on the loaded 2-core machine
+def test_3d_cube_rests_on_an_image_floor():
+    """The 3D path: a cube set on a sticky image floor, image walls all round, stays put."""
     pos = _lattice((0.4, 0.0, 0.4), (0.2, 0.2, 0.2), 10)
     obj = ParticleSet("cube", pos, make_material("elastic", E=1e5, nu=0.3), volume=0.008)
     walls = Walls.all("sticky")
     sim = Simulation(Domain(dim=3, size=(1.0, 1.0, 1.0), n_grid=16), [obj], walls=walls,
-                     numerics=Numerics(kernel="cubic", transfer="flip", boundary="image"))
+                     numerics=Numerics(boundary="image"))
     sim.advance(0.2)
     d = sim.diagnostics()
     assert d["mass"] == pytest.approx(8.0, rel=1e-5)
