@@ -43,6 +43,12 @@ def code(text: str, tags: list[str] | None = None):
     return cell
 
 
+def needs(flag: str, text: str, tags: list[str] | None = None):
+    """A code cell that runs only when the sweep behind `flag` exists (sp.sweep_ready printed how to make it)."""
+    body = "\n".join(("    " + line) if line.strip() else line for line in text.splitlines())
+    return code(f"if {flag}:  # else: the command that makes the sweep is printed above\n{body}", tags)
+
+
 def youngs_modulus() -> nbf.NotebookNode:
     cells = [
         md("""# Study 1: Young's modulus against bounce
@@ -62,13 +68,15 @@ Data: `sweep run configs/youngs_modulus.yaml` and `sweep run configs/youngs_modu
 RESULTS = sp.results_dir("MPM_YOUNGS_MODULUS_DIR", "results/youngs_modulus")
 SNOW = sp.results_dir("MPM_SNOW_DIR", "results/youngs_modulus_snow")
 print(RESULTS, SNOW)""", tags=["parameters"]),
-        code("""ds = open_sweep(RESULTS)
+        code("""HAVE_E = sp.sweep_ready(RESULTS, "configs/youngs_modulus.yaml")
+HAVE_SNOW = sp.sweep_ready(SNOW, "configs/youngs_modulus_snow.yaml")"""),
+        needs("HAVE_E", """ds = open_sweep(RESULTS)
 table = list_points(RESULTS)
 cols = ["E", "status", "wall_time", "substeps", "contact_start", "contact_duration", "bounce_height",
         "restitution", "max_compression", "recovered"]
 display(table[[c for c in cols if c in table]].round(4))"""),
         md("## The report's snapshots: initial, moment of contact, after the rebound"),
-        code("""ok = ds.status.values == "ok"
+        needs("HAVE_E", """ok = ds.status.values == "ok"
 E_ok = ds.E.values[ok]
 picks = [E_ok[0], E_ok[len(E_ok) // 2], E_ok[-1]]
 fig, axes = sp.figure(len(picks), 3)
@@ -84,7 +92,7 @@ for row, E in enumerate(picks):
         sp.draw_particles(axes[row, col], run, sp.nearest_snapshot(run, when), f"E = {E:.3g} Pa, {label}")
 sp.export(fig, "youngs_modulus_snapshots")"""),
         md("## Contact duration against E, with the fitted log-log slope beside the -1/2 law"),
-        code("""rho, nu, L = 1000.0, 0.3, 0.2
+        needs("HAVE_E", """rho, nu, L = 1000.0, 0.3, 0.2
 E = ds.E.values
 tc = ds.contact_duration.values
 stiff = ok & (ds.max_compression.values > 0.9)   # not flattened: the regime where t_c ~ E^-1/2 applies
@@ -110,11 +118,11 @@ print(f"fitted slope of contact duration against E (stiff points): {slope:.3f} (
 
 Each E runs twice: with the adaptive time step (`dt` = NaN in the table) and with the fixed 1e-4 s of
 Taichi's examples. Fixed-step runs that break the CFL condition end as `diverged` with the failed check."""),
-        code("""snow = list_points(SNOW)
+        needs("HAVE_SNOW", """snow = list_points(SNOW)
 cols = ["E", "dt", "status", "diverged_check", "wall_time", "substeps", "max_speed", "bounced", "exploded",
         "fragments.count", "fragments.spread", "max_compression", "max_cfl"]
 display(snow[[c for c in cols if c in snow]].round(4))"""),
-        code("""adaptive = snow[snow["dt"].isna()]
+        needs("HAVE_SNOW", """adaptive = snow[snow["dt"].isna()]
 fixed = snow[snow["dt"].notna()]
 fig, axes = sp.figure(1, 2)
 ax = axes[0, 0]
@@ -132,7 +140,7 @@ ax.loglog(fixed["E"], fixed["max_cfl"], "s-", label="fixed dt (up to divergence)
 ax.axhline(1.0, color="gray", ls="--")
 ax.set_xlabel("E (Pa)"); ax.set_ylabel("max CFL number"); ax.legend(fontsize=8)
 sp.export(fig, "snow_fragments")"""),
-        code("""Es = sorted(adaptive["E"][adaptive["status"] == "ok"])
+        needs("HAVE_SNOW", """Es = sorted(adaptive["E"][adaptive["status"] == "ok"])
 picks = [Es[0], Es[len(Es) // 2], Es[-1]]
 fig, axes = sp.figure(1, len(picks))
 for i, E in enumerate(picks):
@@ -140,28 +148,31 @@ for i, E in enumerate(picks):
     sp.draw_particles(axes[0, i], run, -1, f"snow, E = {E:.3g} Pa, end")
 sp.export(fig, "snow_snapshots")"""),
         md("## Conclusion"),
-        code("""lines = [f"Contact duration against E (stiff, unflattened points): slope {slope:.2f}, law -0.50."]
-soft = ds.E.values[ok & (ds.max_compression.values < 0.5)]
-if (~ok).any():
-    lines.append(f"E <= {ds.E.values[~ok].max():.3g} Pa: the block collapses on impact (J < 0.05): squashed flat.")
-if len(soft):
-    lines.append(f"E = {soft.min():.3g}..{soft.max():.3g} Pa: squashed below half its height on impact.")
-div = fixed[bad]
-if len(div):
-    lines.append(f"Snow with the fixed {dt_fixed:.0e} s step diverges at E >= {div['E'].min():.3g} Pa "
-                 f"(check: {', '.join(sorted(set(div['diverged_check'].dropna())))}); "
-                 f"with the adaptive step every snow run completes: "
-                 f"{(adaptive['status'] == 'ok').all()}.")
-done = fixed[~bad]
-if len(done):
-    top = done.sort_values("E").iloc[-1]
-    same = adaptive[adaptive["E"] == top["E"]].iloc[0]
-    lines.append(f"At E = {top['E']:.3g} Pa the fixed step (max CFL {top['max_cfl']:.2f}) leaves "
-                 f"{top['fragments.count']:.0f} pieces, the adaptive step {same['fragments.count']:.0f}.")
-bnc = adaptive[adaptive["bounced"] == 1]["E"]
-lines.append("Snow never bounces in this range." if bnc.empty else
-             f"Snow bounces (elastically, before it yields) only from E = {bnc.min():.3g} Pa up.")
-print("\\n".join(lines))"""),
+        code("""lines = []
+if HAVE_E:
+    lines.append(f"Contact duration against E (stiff, unflattened points): slope {slope:.2f}, law -0.50.")
+    soft = ds.E.values[ok & (ds.max_compression.values < 0.5)]
+    if (~ok).any():
+        lines.append(f"E <= {ds.E.values[~ok].max():.3g} Pa: the block collapses on impact (J < 0.05): squashed flat.")
+    if len(soft):
+        lines.append(f"E = {soft.min():.3g}..{soft.max():.3g} Pa: squashed below half its height on impact.")
+if HAVE_SNOW:
+    div = fixed[bad]
+    if len(div):
+        lines.append(f"Snow with the fixed {dt_fixed:.0e} s step diverges at E >= {div['E'].min():.3g} Pa "
+                     f"(check: {', '.join(sorted(set(div['diverged_check'].dropna())))}); "
+                     f"with the adaptive step every snow run completes: "
+                     f"{(adaptive['status'] == 'ok').all()}.")
+    done = fixed[~bad]
+    if len(done):
+        top = done.sort_values("E").iloc[-1]
+        same = adaptive[adaptive["E"] == top["E"]].iloc[0]
+        lines.append(f"At E = {top['E']:.3g} Pa the fixed step (max CFL {top['max_cfl']:.2f}) leaves "
+                     f"{top['fragments.count']:.0f} pieces, the adaptive step {same['fragments.count']:.0f}.")
+    bnc = adaptive[adaptive["bounced"] == 1]["E"]
+    lines.append("Snow never bounces in this range." if bnc.empty else
+                 f"Snow bounces (elastically, before it yields) only from E = {bnc.min():.3g} Pa up.")
+print("\\n".join(lines) or "No sweep to conclude from yet: run the commands printed above.")"""),
         md("""**Where the report holds.** Soft blocks are squashed: below about 8e3 Pa the impact is faster than
 the block's own wave speed and the fixed-corotated block collapses (the engine stops it and names it);
 stiffer blocks deform less and leave the floor sooner: the contact time falls with E close to the
@@ -199,12 +210,14 @@ Data: `sweep run configs/particle_count.yaml` and `sweep run configs/particle_co
 RESULTS = sp.results_dir("MPM_PARTICLE_COUNT_DIR", "results/particle_count")
 REFINE = sp.results_dir("MPM_REFINEMENT_DIR", "results/particle_count_refinement")
 print(RESULTS, REFINE)""", tags=["parameters"]),
-        code("""table = list_points(RESULTS)
+        code("""HAVE_N = sp.sweep_ready(RESULTS, "configs/particle_count.yaml")
+HAVE_REFINE = sp.sweep_ready(REFINE, "configs/particle_count_refinement.yaml")"""),
+        needs("HAVE_N", """table = list_points(RESULTS)
 cols = ["N", "material", "mass_model", "status", "wall_time", "penetration_depth", "penetration_time",
         "ball_rebound_speed", "ball_energy_absorbed", "target_intact", "mass_factor"]
 display(table[[c for c in cols if c in table]].round(4))"""),
         md("## The report's snapshots: penetration at its deepest and after the rebound (elastic target)"),
-        code("""Ns = sorted(table["N"].unique())
+        needs("HAVE_N", """Ns = sorted(table["N"].unique())
 fig, axes = sp.figure(2, len(Ns), figsize=(3.2 * len(Ns), 4.6))
 for j, N in enumerate(Ns):
     for i, model in enumerate(["legacy", "consistent"]):
@@ -218,7 +231,7 @@ for j, N in enumerate(Ns):
     run = open_run(RESULTS, N=N, material="elastic", mass_model="legacy")
     sp.draw_particles(axes[0, j], run, -1, f"legacy, N={N:.0e}, end", size=0.6)"""),
         md("## Penetration against N per material, both mass models, with the 1/k expectation for legacy mass"),
-        code("""mats = list(dict.fromkeys(table["material"]))
+        needs("HAVE_N", """mats = list(dict.fromkeys(table["material"]))
 fig, axes = sp.figure(1, len(mats))
 for j, mat in enumerate(mats):
     ax = axes[0, j]
@@ -233,7 +246,7 @@ for j, mat in enumerate(mats):
     ax.set_title(mat); ax.set_xlabel("target particles N"); ax.set_ylabel("max penetration (m)")
     ax.legend(fontsize=7)
 sp.export(fig, "penetration_vs_N")"""),
-        code("""fig, axes = sp.figure(1, 2)
+        needs("HAVE_N", """fig, axes = sp.figure(1, 2)
 for mat in mats:
     for model, ls in [("consistent", "-"), ("legacy", "--")]:
         sub = table[(table.material == mat) & (table.mass_model == model)].sort_values("N")
@@ -244,7 +257,7 @@ for ax in axes[0]:
     ax.set_xlabel("target particles N")
 axes[0, 1].legend(fontsize=6)"""),
         md("## Refinement series: grid and particle count refined together (4 particles per cell)"),
-        code("""ref = list_points(REFINE).sort_values("n_grid")
+        needs("HAVE_REFINE", """ref = list_points(REFINE).sort_values("n_grid")
 display(ref[["n_grid", "status", "wall_time", "penetration_depth", "ball_rebound_speed", "target_intact"]])
 dx = 1.0 / ref.n_grid.values
 d = ref.penetration_depth.values
@@ -256,7 +269,7 @@ if len(d) >= 3:
     print(f"observed order of convergence of the penetration depth: {order:.2f}")
 sp.export(fig, "penetration_refinement")"""),
         md("## Conclusion"),
-        code("""lines = []
+        needs("HAVE_N", """lines = []
 for mat in mats:
     leg = table[(table.material == mat) & (table.mass_model == "legacy")].sort_values("N")
     con = table[(table.material == mat) & (table.mass_model == "consistent")].sort_values("N")

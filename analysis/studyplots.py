@@ -19,6 +19,21 @@ def results_dir(env: str, default: str) -> Path:
     return path if path.is_absolute() else ROOT / path
 
 
+def sweep_ready(path: Path, config: str) -> bool:
+    """True when `path` holds a sweep; otherwise print the command that makes it (the notebook then skips the
+    cells that need it instead of stopping with a traceback)."""
+    if (Path(path) / "sweep.json").is_file():
+        return True
+    out = Path(path)
+    rel = out.relative_to(ROOT) if out.is_relative_to(ROOT) else out
+    default = Path("results") / Path(config).stem
+    where = "" if rel == default else f" --out {rel}"
+    print(f"{rel}: no sweep here yet, so the cells that need it are skipped. Make it (from {ROOT}) with\n"
+          f"    sweep run {config}{where}\n"
+          f"(add --profile quick for the quick version), then run this notebook again.")
+    return False
+
+
 def export(fig, name: str) -> None:
     """Save `fig` as docs/figures/<name>.png when MPM_EXPORT_FIGURES is set (for the README)."""
     if os.environ.get("MPM_EXPORT_FIGURES"):

@@ -49,7 +49,7 @@ def point_config(plan: Plan, p: Any, threads: int | None, arch: str = "cpu") -> 
 
 def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int = 1, executor: str = "local",
               address: str | None = None, only: Mapping[str, Any] | None = None, retry_failed: bool = False,
-              console: Console | None = None) -> int:
+              console: Console | None = None, plot: bool = True) -> int:
     """Run the plan's unfinished points into `out`; 0 if every selected point ended ok (or diverged as
     expected), else 1."""
     console = console or make_console()
@@ -96,6 +96,10 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int = 1, executor: st
         counts = df_sel["status"].value_counts().to_dict()
         console.print("  ".join(f"{k}: {v}" for k, v in counts.items()) + f"   summary: {out / 'summary.csv'}",
                       highlight=False)
+        if plot:  # the figures beside summary.csv, named on the last line
+            from .figures import plot_after_run
+
+            console.print(escape(plot_after_run(out)), highlight=False, soft_wrap=True)
         return 1 if len(bad) else 0
     finally:
         lock.close()

@@ -22,6 +22,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--only", action="append", default=[], metavar="ALIAS=VALUE",
                    help="run only the points with this axis value; repeatable (all must match)")
     p.add_argument("--retry-failed", action="store_true", help="rerun points that failed or diverged")
+    p.add_argument("--no-plot", action="store_true", help="skip the figures (`sweep plot DIR` draws them later)")
     p.set_defaults(func=main)
 
 
@@ -37,4 +38,5 @@ def main(args: argparse.Namespace) -> int:
     only = {k: v for k, v in parse_sets([s for s in args.only]).items()} if args.only else {}
     plan = load_plan(args.config, profile=args.profile, sets=parse_sets(args.sets))
     return run_sweep(plan, args.out or plan.default_out(), jobs=args.jobs, executor=executor,
-                     address=args.address, only=only, retry_failed=args.retry_failed)
+                     address=args.address, only=only, retry_failed=args.retry_failed,
+                     plot=not args.no_plot)

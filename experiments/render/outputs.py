@@ -104,7 +104,8 @@ def contact_sheet(path: Path, images: list[np.ndarray], labels: list[str], title
     rows = int(np.ceil(n / columns))
     h, w = images[0].shape[:2]
     panel_h = panel_width * h / w
-    fig = Figure(figsize=(panel_width * columns, (panel_h + 0.35) * rows + (0.45 if title else 0.1)),
+    label_h = 0.18 + 0.17 * max(label.count("\n") + 1 for label in labels)  # inches under each panel
+    fig = Figure(figsize=(panel_width * columns, (panel_h + label_h) * rows + (0.45 if title else 0.1)),
                  dpi=150, facecolor=BACKGROUND)
     FigureCanvasAgg(fig)
     top = 1 - (0.45 if title else 0.1) / fig.get_figheight()
@@ -113,8 +114,8 @@ def contact_sheet(path: Path, images: list[np.ndarray], labels: list[str], title
     cell_h = top / rows
     for k, (img, label) in enumerate(zip(images, labels, strict=True)):
         r, c = divmod(k, columns)
-        ax = fig.add_axes((c / columns + 0.004, top - (r + 1) * cell_h + 0.30 / fig.get_figheight(),
-                           1 / columns - 0.008, cell_h - 0.32 / fig.get_figheight()))
+        ax = fig.add_axes((c / columns + 0.004, top - (r + 1) * cell_h + (label_h - 0.05) / fig.get_figheight(),
+                           1 / columns - 0.008, cell_h - (label_h - 0.03) / fig.get_figheight()))
         ax.imshow(img, interpolation="lanczos")
         ax.set_axis_off()
         ax.text(0.5, -0.02, label, transform=ax.transAxes, color=TEXT, ha="center", va="top", fontsize=10,

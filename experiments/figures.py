@@ -1,0 +1,230 @@
+"""Figures of a stored sweep: one PNG per metric against the swept axes, and a contact sheet of snapshots.
+
+    paths = plot_sweep("results/youngs_modulus")   # DIR/figure_<metric>.png ..., DIR/snapshots.png
+
+Each metric figure puts the axis with the most numeric values on x (log-scaled when its values are
+log-spaced), draws one line per value of the other axes, marks the points that diverged at their x with
+the name of the failed check, and labels both axes with the units stored in metrics.nc. The contact sheet
+shows every point (a row) at the same moments of simulated time (the columns).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from . import points
+from .api import open_sweep
+from .storage import RUN_FILE
+from .summary import DIVERGED, EXPECTED, FAILED, load_meta, table
+
+FIGURE_PREFIX = "figure_"
+SHEET_FILE = "snapshots.png"
+SHEET_MOMENTS = 4
+SHEET_MAX_POINTS = 40
+LINE_STYLES = ("-", "--", ":", "-.")
+
+
+def is_log_spaced(values) -> bool:
+    """True for positive numbers spread over at least a decade more evenly in log than in linear steps."""
+    v = np.unique(np.asarray([x for x in values if _number(x)], float))
+    if len(v) < 2 or (v <= 0).any() or v[-1] / v[0] < 10:
+        return False
+    if len(v) == 2:
+        return v[-1] / v[0] >= 100
+    lin, log = np.diff(v), np.diff(np.log(v))
+    return np.std(log) / np.mean(log) < np.std(lin) / np.mean(lin)
+
+
+def _number(x) -> bool:
+    return isinstance(x, int | float | np.number) and not isinstance(x, bool | np.bool_) and math.isfinite(x)
+
+
+def _label(name: str, units: str) -> str:
+    return name if units in ("", "1", "-", "unknown") else f"{name} ({units})"
+
+
+def _fmt(v) -> str:
+    return f"{v:.3g}" if _number(v) else str(v)
+
+
+def _safe(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_-]+", "_", name).strip("_")
+
+
+def x_axis(df, aliases: list[str]) -> str:
+    """The alias drawn on x: the numeric one with the most distinct values (else the first alias)."""
+    numeric = [a for a in aliases if df[a].map(lambda x: _number(x) or x is None).all() and df[a].notna().any()]
+    pool = numeric or aliases
+    return max(pool, key=lambda a: df[a].nunique())
+
+
+def metric_columns(df, aliases: list[str]) -> list[str]:
+    skip = {*aliases, "status", "wall_time", "substeps", "diverged_check", "diverged_time", "point", "message"}
+    return [c for c in df.columns if c not in skip and df[c].dtype.kind in "fiu" and df[c].notna().any()]
+
+
+def _x_positions(df, x: str, log: bool) -> tuple[np.ndarray, list | None]:
+    """Plot positions of the x alias: the values themselves, or category indices with their labels."""
+    vals = df[x].tolist()
+    if all(_number(v) for v in vals):
+        return np.asarray(vals, float), None
+    cats = list(dict.fromkeys(map(str, vals)))
+    return np.asarray([cats.index(str(v)) for v in vals], float), cats
+
+
+def plot_metric(df, aliases: list[str], metric: str, units: dict[str, str], path: Path, title: str) -> Path:
+    """One metric against the x axis, one line per combination of the other aliases; diverged points marked."""
+    x = x_axis(df, aliases)
+    others = [a for a in aliases if a != x and df[a].nunique(dropna=False) > 1]
+    log = is_log_spaced(df[x].tolist())
+    pos, cats = _x_positions(df, x, log)
+    fig = Figure(figsize=(6.4, 4.2), dpi=110, constrained_layout=True)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    groups = df.groupby(others, dropna=False, sort=False) if others else [((), df)]
+    for k, (key, sub) in enumerate(groups):
+        key = key if isinstance(key, tuple) else (key,)
+        order = np.argsort(pos[sub.index.to_numpy()], kind="stable")
+        rows = sub.iloc[order]
+        xs = pos[rows.index.to_numpy()]
+        label = ", ".join(f"{a}={_fmt(v)}" for a, v in zip(others, key, strict=True)) or None
+        line, = ax.plot(xs, rows[metric].to_numpy(float), marker="o", ms=4,
+                        ls=LINE_STYLES[(k // 10) % len(LINE_STYLES)], label=label)
+        bad = rows["status"].isin((DIVERGED, EXPECTED, FAILED)).to_numpy()
+        for xv, (_, row) in zip(xs[bad], rows[bad].iterrows(), strict=True):
+            check = row["diverged_check"] if isinstance(row["diverged_check"], str) else row["status"]
+            ax.plot([xv], [0.03], marker="x", ms=8, mew=2, color=line.get_color(),
+                    transform=ax.get_xaxis_transform(), clip_on=False)
+            ax.annotate(check, (xv, 0.06), xycoords=ax.get_xaxis_transform(), rotation=90, fontsize=7,
+                        ha="center", va="bottom", color=line.get_color())
+    if log:
+        ax.set_xscale("log")
+    if cats is not None:
+        ax.set_xticks(range(len(cats)), cats)
+    values = df[metric].to_numpy(float)
+    finite = values[np.isfinite(values)]
+    if len(finite) > 1 and (finite > 0).all() and finite.max() / finite.min() > 100:
+        ax.set_yscale("log")
+    ax.set_xlabel(_label(x, units.get(x, "")))
+    ax.set_ylabel(_label(metric, units.get(metric, "")))
+    n_bad = int(df["status"].isin((DIVERGED, EXPECTED, FAILED)).sum())
+    ax.set_title(f"{title}: {metric}" + (f"   (x: {n_bad} diverged/failed, check named)" if n_bad else ""),
+                 fontsize=9)
+    ax.grid(True, which="both", alpha=0.25)
+    if others:
+        ax.legend(fontsize=7, title=", ".join(others), title_fontsize=7)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    return path
+
+
+def _units(sweep_dir: Path) -> dict[str, str]:
+    ds = open_sweep(sweep_dir)
+    return {name: str(var.attrs.get("units", "")) for name, var in {**ds.coords, **ds.data_vars}.items()}
+
+
+def _point_tiles(run_file: Path, times: np.ndarray, width: int) -> list[tuple[np.ndarray, float]]:
+    """The run's snapshots nearest to each of `times`, drawn as `sweep scene` draws them, with their times."""
+    from .render import Canvas, Colorer, from_run
+
+    src = from_run(run_file)
+    try:
+        canvas, colorer = Canvas(src.size, src.spacing, width=width), Colorer(src, "object")
+        tiles = []
+        for t in times:
+            i = int(np.argmin(np.abs(src.times - t)))
+            x = src.position(i)
+            keep = np.isfinite(x).all(axis=1)
+            tiles.append((canvas.render(x[keep], colorer(i, keep)), float(src.times[i])))
+        return tiles
+    finally:
+        src.close()
+
+
+def _end_time(run_file: Path) -> float | None:
+    import xarray as xr
+
+    try:
+        with xr.open_dataset(run_file, engine="h5netcdf") as ds:
+            if "position" not in ds or not ds.sizes.get("snapshot", 0):
+                return None
+            return float(ds["snapshot_time"].values[-1])
+    except (OSError, KeyError, ValueError):
+        return None
+
+
+def contact_sheet_of_sweep(sweep_dir: Path, df, aliases: list[str], path: Path, title: str,
+                           moments: int = SHEET_MOMENTS, width: int = 240) -> Path | None:
+    """Rows: points (the first SHEET_MAX_POINTS); columns: the same moments of simulated time, from 0 to the
+    end of the longest run. A run that ended earlier shows its last snapshot, marked "(end)"."""
+    from .render import contact_sheet
+
+    rows = df.head(SHEET_MAX_POINTS)
+    files = [points.point_dir(sweep_dir, key) / RUN_FILE for key in rows["point"]]
+    ends = [_end_time(f) if f.is_file() else None for f in files]
+    if all(e is None for e in ends):
+        return None
+    times = np.linspace(0.0, max(e for e in ends if e is not None), moments)
+    step = times[1] - times[0] if len(times) > 1 else 0.0
+    images, labels, blank = [], [], None
+    for (_, row), f, end in zip(rows.iterrows(), files, ends, strict=True):
+        name = ", ".join(f"{a}={_fmt(row[a])}" for a in aliases)
+        status = "" if row["status"] == "ok" else f" [{row['diverged_check'] or row['status']}]"
+        tiles = _point_tiles(f, times, width) if end is not None else [(None, math.nan)] * len(times)
+        for t, (image, shown) in zip(times, tiles, strict=True):
+            if image is None:
+                images.append(None)
+                labels.append(f"{name}{status}\nno stored run")
+                continue
+            blank = np.full_like(image, 16) if blank is None else blank
+            images.append(image)
+            late = shown < t - 0.5 * step
+            labels.append(f"{name}{status}\nt = {shown:.3g} s" + (" (end)" if late else ""))
+    images = [blank if im is None else im for im in images]
+    shown_points = f"{len(rows)} of {len(df)} points" if len(rows) < len(df) else f"{len(df)} points"
+    return contact_sheet(path, images, labels, columns=len(times), panel_width=2.4,
+                         title=f"{title}: {shown_points}, snapshots at the same moments")
+
+
+def plot_sweep(sweep_dir: str | os.PathLike, *, sheet: bool = True) -> list[Path]:
+    """Write every metric figure and the snapshot contact sheet next to DIR/summary.csv; return their paths."""
+    sweep_dir = Path(sweep_dir)
+    meta = load_meta(sweep_dir)
+    aliases = list(meta["aliases"])
+    df = table(sweep_dir, meta)
+    units = _units(sweep_dir)
+    title = meta.get("name", sweep_dir.name) + (f" ({meta['profile']})" if meta.get("profile") else "")
+    written = [plot_metric(df, aliases, m, units, sweep_dir / f"{FIGURE_PREFIX}{_safe(m)}.png", title)
+               for m in metric_columns(df, aliases)] if aliases else []
+    if sheet:
+        path = contact_sheet_of_sweep(sweep_dir, df, aliases, sweep_dir / SHEET_FILE, title)
+        if path is not None:
+            written.append(path)
+    return written
+
+
+def describe(paths: list[Path]) -> str:
+    """One line naming the figures (`sweep plot` prints it; `sweep run` ends with it)."""
+    if not paths:
+        return "figures: none (no metric values and no stored snapshots yet)"
+    return f"figures ({len(paths)}) in {paths[0].parent}: " + ", ".join(p.name for p in paths)
+
+
+def plot_after_run(sweep_dir: str | os.PathLike) -> str:
+    """plot_sweep for the end of `sweep run`: the line naming the figures, or why there are none (a plotting
+    error does not undo a finished sweep; `sweep plot DIR` retries)."""
+    try:
+        return describe(plot_sweep(sweep_dir))
+    except Exception as err:  # noqa: BLE001 - reported on the run's last line
+        return f"figures: failed ({type(err).__name__}: {err}); retry with `sweep plot {sweep_dir}`"
+
+
+__all__ = ["FIGURE_PREFIX", "SHEET_FILE", "contact_sheet_of_sweep", "describe", "is_log_spaced", "plot_after_run",
+           "plot_metric", "plot_sweep", "x_axis"]
