@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 import os
 import re
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -51,6 +52,9 @@ def _label(name: str, units: str) -> str:
 
 
 def _fmt(v) -> str:
+    """An axis value for labels: numbers to 3 digits, a null axis value (NaN in the table) as None."""
+    if isinstance(v, float) and math.isnan(v):
+        return "None"
     return f"{v:.3g}" if _number(v) else str(v)
 
 
@@ -172,21 +176,21 @@ def contact_sheet_of_sweep(sweep_dir: Path, df, aliases: list[str], path: Path, 
     if all(e is None for e in ends):
         return None
     times = np.linspace(0.0, max(e for e in ends if e is not None), moments)
-    step = times[1] - times[0] if len(times) > 1 else 0.0
     images, labels, blank = [], [], None
     for (_, row), f, end in zip(rows.iterrows(), files, ends, strict=True):
-        name = ", ".join(f"{a}={_fmt(row[a])}" for a in aliases)
-        status = "" if row["status"] == "ok" else f" [{row['diverged_check'] or row['status']}]"
+        name = textwrap.fill(", ".join(f"{a}={_fmt(row[a])}" for a in aliases), 26)
+        check = row["diverged_check"] if isinstance(row["diverged_check"], str) else row["status"]
+        status = "" if row["status"] == "ok" else f"[{check}] "
         tiles = _point_tiles(f, times, width) if end is not None else [(None, math.nan)] * len(times)
         for t, (image, shown) in zip(times, tiles, strict=True):
             if image is None:
                 images.append(None)
-                labels.append(f"{name}{status}\nno stored run")
+                labels.append(f"{name}\n{status}no stored run")
                 continue
             blank = np.full_like(image, 16) if blank is None else blank
             images.append(image)
-            late = shown < t - 0.5 * step
-            labels.append(f"{name}{status}\nt = {shown:.3g} s" + (" (end)" if late else ""))
+            late = end < t - 1e-9 and shown >= end  # the run stopped before this moment
+            labels.append(f"{name}\n{status}t = {shown:.3g} s" + (" (end)" if late else ""))
     images = [blank if im is None else im for im in images]
     shown_points = f"{len(rows)} of {len(df)} points" if len(rows) < len(df) else f"{len(df)} points"
     return contact_sheet(path, images, labels, columns=len(times), panel_width=2.4,
