@@ -3,6 +3,8 @@
     sweep scene configs/scenes/fountain.yaml --profile quick
     sweep scene configs/scenes/elastic_horse.yaml --preview          # initial particles only
     sweep scene configs/scenes/four_jets.yaml --set time.duration=0.5 --color speed --ply
+    sweep scene configs/scenes/fountain_3d.yaml --profile quick --surface    # + water surface meshes
+    sweep scene configs/scenes/ball_vs_three.yaml --no-render                # run.nc only
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ import sys
 import warnings
 from pathlib import Path
 
+from experiments.commands.render import add_surface_options, write_surface_outputs
 from experiments.errors import ConfigError
 from experiments.overrides import parse_sets
 
@@ -31,6 +34,9 @@ def register(subparsers) -> None:
     p.add_argument("--ply", action="store_true", help="also write one binary PLY point cloud per snapshot")
     p.add_argument("--frames", action="store_true", help="also write one PNG per snapshot")
     p.add_argument("--preview", action="store_true", help="render the initial particles without simulating")
+    p.add_argument("--no-render", action="store_true",
+                   help="store run.nc only: no video, contact sheet, frames or PLY (`sweep render` draws later)")
+    add_surface_options(p)
     p.add_argument("--threads", type=int, default=None, help="CPU threads for Taichi (default: all, or $MPM_THREADS)")
     p.add_argument("--every", type=int, default=1, help="store particles every N frames (default 1)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
@@ -105,7 +111,7 @@ def run(args) -> int:
                                   title=spec.name, colors=spec.object_colors)
         for w in caught:
             _say(f"warning: {w.message}")
-        counts = ", ".join(f"{n}: {len(spec.positions(n))}" for n in spec.objects)
+        counts = ", ".join(f"{n}: {len(spec.positions(n))}" for n in spec.objects) or "no objects: emitters only"
         _say(f"preview {path} ({counts} particles)")
         return 0
     outcome = _simulate(spec, out, args)
@@ -114,6 +120,10 @@ def run(args) -> int:
         _say(outcome.message)
     if outcome.run_path is None or not Path(outcome.run_path).exists():
         return 1
+    if args.surface:
+        write_surface_outputs(args, Path(outcome.run_path), out, _say)
+    if args.no_render:
+        return 0 if outcome.status == "ok" else 1
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         rendered = render_run(outcome.run_path, out, color=args.color, ply=args.ply, frames=args.frames,

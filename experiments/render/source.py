@@ -100,12 +100,12 @@ def from_run(path: str | Path) -> FrameSource:
 def from_particle_sets(sets, size, *, title: str = "", colors=None) -> FrameSource:
     """One frame (t = 0) of the given particle sets in a domain [0, size]."""
     sets = list(sets)
-    x = np.vstack([s.positions for s in sets])
-    v = np.vstack([s.velocities for s in sets])
-    obj = np.concatenate([np.full(s.n, k) for k, s in enumerate(sets)])
-    mat = np.concatenate([np.full(s.n, int(s.material.kind)) for s in sets])
-    dim = x.shape[1]
-    spacing = float(np.median([(s.volume / s.n) ** (1.0 / dim) for s in sets]))
+    dim = len(size)
+    x = np.vstack([np.zeros((0, dim)), *[s.positions for s in sets]])  # a scene of emitters only has no sets
+    v = np.vstack([np.zeros((0, dim)), *[s.velocities for s in sets]])
+    obj = np.concatenate([np.zeros(0, int), *[np.full(s.n, k) for k, s in enumerate(sets)]])
+    mat = np.concatenate([np.zeros(0, int), *[np.full(s.n, int(s.material.kind)) for s in sets]])
+    spacing = float(np.median([(s.volume / s.n) ** (1.0 / dim) for s in sets])) if sets else 0.01 * min(size)
     cols = [rgb(c) for c in (colors or [s.color for s in sets])]
     return FrameSource(dim=dim, size=np.asarray(size, float), times=np.zeros(1), object=obj, material=mat,
                        names=[s.name for s in sets], colors=cols, spacing=spacing, title=title,

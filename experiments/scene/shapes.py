@@ -257,3 +257,26 @@ def load_mesh(path: Path, scale: np.ndarray):
     if mesh.volume < 0:
         mesh.invert()
     return mesh
+
+
+# ---------------------------------------------------------------------------------------------- mesh assets
+def extrude_outline(vertices: np.ndarray, depth: float):
+    """A closed, watertight prism (trimesh.Trimesh): the simple 2D outline `vertices` (x, y) extruded along
+    z by `depth`, centred on z = 0. Makes 3D mesh assets from 2D outlines (configs/scenes/assets/). An
+    outline that crosses itself is repaired: shapely's make_valid, its pieces joined by growing them 0.5 %
+    of the outline's size, the largest piece kept."""
+    import shapely
+    import trimesh
+    from shapely.geometry import Polygon as ShapelyPolygon
+
+    outline = ShapelyPolygon(np.asarray(vertices, float))
+    if not outline.is_valid:
+        size = float(np.ptp(np.asarray(vertices, float), axis=0).max())
+        joined = shapely.make_valid(outline).buffer(0.005 * size, join_style="mitre")
+        pieces = [g for g in getattr(joined, "geoms", [joined]) if isinstance(g, ShapelyPolygon)]
+        if not pieces:
+            raise ValueError("vertices: the outline encloses no area")
+        outline = max(pieces, key=lambda g: g.area)
+    prism = trimesh.creation.extrude_polygon(outline, float(depth))
+    prism.apply_translation([0.0, 0.0, -0.5 * float(depth)])
+    return prism
