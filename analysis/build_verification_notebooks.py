@@ -4,6 +4,8 @@
     python analysis/build_verification_notebooks.py             # write the two notebooks
     python analysis/build_verification_notebooks.py --figures   # also run them: PNGs + markdown tables
 
+Executed on their own, the notebooks save their figures into docs/figures/ only with MPM_EXPORT_FIGURES=1.
+
 Both notebooks read the committed summaries in results/reference/full/ (written by `sweep run ... --profile
 full`, copied there), so they run without re-simulating anything.
 """
@@ -19,6 +21,7 @@ from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
 ROOT = Path(__file__).resolve().parents[1]
 
 SETUP = '''\
+import os
 from pathlib import Path
 import numpy as np
 import pandas as pd
@@ -29,7 +32,7 @@ from experiments.metrics.verification import observed_order
 ROOT = next(p for p in [Path.cwd(), *Path.cwd().parents] if (p / "configs" / "verification").is_dir())
 REF = ROOT / "results" / "reference" / "full"
 FIG = ROOT / "docs" / "figures"
-FIG.mkdir(parents=True, exist_ok=True)'''
+EXPORT = bool(os.environ.get("MPM_EXPORT_FIGURES"))  # save the figures into docs/figures/ (for the README)'''
 
 # ---------------------------------------------------------------------- verification notebook
 VERIFY_TABLE = '''\
@@ -103,7 +106,8 @@ ax.set_ylabel("relative error")
 ax.set_title("Verification cases: error against resolution")
 ax.legend(fontsize=7)
 fig.tight_layout()
-fig.savefig(FIG / "verification_convergence.png", dpi=120)'''
+if EXPORT:
+    fig.savefig(FIG / "verification_convergence.png", dpi=120)'''
 
 # ---------------------------------------------------------------------- speed against error notebook
 SPEED_LOAD = '''\
@@ -169,7 +173,8 @@ cb = fig.colorbar(sc, ax=axes, shrink=0.8, ticks=[5, 6, 7])
 cb.ax.set_yticklabels(["32", "64", "128"])
 cb.set_label("n_grid (large markers: cfl 0.6, small: 0.3)")
 fig.suptitle("Speed against error (configs/speed_vs_error.yaml)")
-fig.savefig(FIG / "speed_vs_error.png", dpi=120, bbox_inches="tight")'''
+if EXPORT:
+    fig.savefig(FIG / "speed_vs_error.png", dpi=120, bbox_inches="tight")'''
 
 SPEED_FRONT = '''\
 pd.concat([pareto(d) for _, d in df.groupby("case")])[
@@ -208,8 +213,11 @@ def main(argv: list[str]) -> int:
         nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
         nbformat.write(nb, ROOT / "analysis" / name)
     if "--figures" in argv:
+        import os
+
         import matplotlib
 
+        os.environ["MPM_EXPORT_FIGURES"] = "1"
         matplotlib.use("Agg")
         import pandas as pd
 

@@ -83,7 +83,7 @@ def _x_positions(df, x: str, log: bool) -> tuple[np.ndarray, list | None]:
     return np.asarray([cats.index(str(v)) for v in vals], float), cats
 
 
-def plot_metric(df, aliases: list[str], metric: str, units: dict[str, str], path: Path, title: str) -> Path:
+def metric_figure(df, aliases: list[str], metric: str, units: dict[str, str], title: str) -> Figure:
     """One metric against the x axis, one line per combination of the other aliases; diverged points marked."""
     x = x_axis(df, aliases)
     others = [a for a in aliases if a != x and df[a].nunique(dropna=False) > 1]
@@ -124,12 +124,16 @@ def plot_metric(df, aliases: list[str], metric: str, units: dict[str, str], path
     ax.grid(True, which="both", alpha=0.25)
     if others:
         ax.legend(fontsize=7, title=", ".join(others), title_fontsize=7)
+    return fig
+
+
+def plot_metric(df, aliases: list[str], metric: str, units: dict[str, str], path: Path, title: str) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
+    metric_figure(df, aliases, metric, units, title).savefig(path)
     return path
 
 
-def _units(sweep_dir: Path) -> dict[str, str]:
+def sweep_units(sweep_dir: Path) -> dict[str, str]:
     ds = open_sweep(sweep_dir)
     return {name: str(var.attrs.get("units", "")) for name, var in {**ds.coords, **ds.data_vars}.items()}
 
@@ -164,12 +168,11 @@ def _end_time(run_file: Path) -> float | None:
         return None
 
 
-def contact_sheet_of_sweep(sweep_dir: Path, df, aliases: list[str], path: Path, title: str,
-                           moments: int = SHEET_MOMENTS, width: int = 240) -> Path | None:
-    """Rows: points (the first SHEET_MAX_POINTS); columns: the same moments of simulated time, from 0 to the
-    end of the longest run. A run that ended earlier shows its last snapshot, marked "(end)"."""
-    from .render import contact_sheet
-
+def sheet_tiles(sweep_dir: Path, df, aliases: list[str], moments: int = SHEET_MOMENTS,
+                width: int = 240) -> tuple[np.ndarray, list[np.ndarray], list[str]] | None:
+    """The contact sheet's moments and its tiles (row by row: the first SHEET_MAX_POINTS points, each at
+    every moment) with their labels; None when no point stored snapshots. The moments run from 0 to the end
+    of the longest run; a run that ended earlier shows its last snapshot, labelled "(end)"."""
     rows = df.head(SHEET_MAX_POINTS)
     files = [points.point_dir(sweep_dir, key) / RUN_FILE for key in rows["point"]]
     ends = [_end_time(f) if f.is_file() else None for f in files]
@@ -191,8 +194,20 @@ def contact_sheet_of_sweep(sweep_dir: Path, df, aliases: list[str], path: Path, 
             images.append(image)
             late = end < t - 1e-9 and shown >= end  # the run stopped before this moment
             labels.append(f"{name}\n{status}t = {shown:.3g} s" + (" (end)" if late else ""))
-    images = [blank if im is None else im for im in images]
-    shown_points = f"{len(rows)} of {len(df)} points" if len(rows) < len(df) else f"{len(df)} points"
+    return times, [blank if im is None else im for im in images], labels
+
+
+def contact_sheet_of_sweep(sweep_dir: Path, df, aliases: list[str], path: Path, title: str,
+                           moments: int = SHEET_MOMENTS, width: int = 240) -> Path | None:
+    """Rows: points; columns: the same moments of simulated time (see `sheet_tiles`)."""
+    from .render import contact_sheet
+
+    tiles = sheet_tiles(sweep_dir, df, aliases, moments, width)
+    if tiles is None:
+        return None
+    times, images, labels = tiles
+    n = min(len(df), SHEET_MAX_POINTS)
+    shown_points = f"{n} of {len(df)} points" if n < len(df) else f"{len(df)} points"
     return contact_sheet(path, images, labels, columns=len(times), panel_width=2.4,
                          title=f"{title}: {shown_points}, snapshots at the same moments")
 
@@ -203,7 +218,7 @@ def plot_sweep(sweep_dir: str | os.PathLike, *, sheet: bool = True) -> list[Path
     meta = load_meta(sweep_dir)
     aliases = list(meta["aliases"])
     df = table(sweep_dir, meta)
-    units = _units(sweep_dir)
+    units = sweep_units(sweep_dir)
     title = meta.get("name", sweep_dir.name) + (f" ({meta['profile']})" if meta.get("profile") else "")
     written = [plot_metric(df, aliases, m, units, sweep_dir / f"{FIGURE_PREFIX}{_safe(m)}.png", title)
                for m in metric_columns(df, aliases)] if aliases else []
@@ -230,5 +245,5 @@ def plot_after_run(sweep_dir: str | os.PathLike) -> str:
         return f"figures: failed ({type(err).__name__}: {err}); retry with `sweep plot {sweep_dir}`"
 
 
-__all__ = ["FIGURE_PREFIX", "SHEET_FILE", "contact_sheet_of_sweep", "describe", "is_log_spaced", "plot_after_run",
-           "plot_metric", "plot_sweep", "x_axis"]
+__all__ = ["FIGURE_PREFIX", "SHEET_FILE", "contact_sheet_of_sweep", "describe", "is_log_spaced", "metric_figure",
+           "plot_after_run", "plot_metric", "plot_sweep", "sheet_tiles", "sweep_units", "x_axis"]

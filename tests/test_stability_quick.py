@@ -16,8 +16,8 @@ CHECKS = {"non_finite", "j_range", "outside_domain", "cfl", "energy"}  # Simulat
 @pytest.fixture(scope="module")
 def summary(tmp_path_factory) -> pd.DataFrame:
     out = tmp_path_factory.mktemp("stability")
-    r = sweep("run", ROOT / "configs" / "stability.yaml", "--profile", "quick", "--jobs", "1", "--out", out,
-              cwd=ROOT, timeout=400)
+    r = sweep("run", ROOT / "configs" / "stability.yaml", "--profile", "quick", "--jobs", "1", "--no-plot",
+              "--out", out, cwd=ROOT, timeout=400)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
     df = pd.read_csv(out / "summary.csv")
     # read the check names verbatim (no NA guessing)

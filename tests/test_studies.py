@@ -1,7 +1,7 @@
 """The report's studies on their quick profiles: physics, regression on stored metrics, notebooks.
 
-The quick sweeps run once per test session (through the `sweep` CLI, as a user would) into a temporary
-directory; the tests then read what was stored.
+The quick sweeps run once per test session (the `quick` fixture in conftest.py: through the `sweep` CLI, as
+a user would) into a temporary directory; the tests then read what was stored.
 """
 
 from __future__ import annotations
@@ -14,27 +14,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import STUDIES
 
 from experiments import reference as ref
 from experiments.config import load_plan
 from experiments.summary import table
 
 ROOT = Path(__file__).resolve().parents[1]
-STUDIES = ["youngs_modulus", "youngs_modulus_snow", "particle_count"]
-
-
-@pytest.fixture(scope="session")
-def quick(tmp_path_factory) -> dict[str, Path]:
-    base = tmp_path_factory.mktemp("studies")
-    out = {}
-    for name in STUDIES:
-        d = base / name
-        proc = subprocess.run([sys.executable, "-m", "experiments.cli", "run", f"configs/{name}.yaml",
-                               "--profile", "quick", "--jobs", "2", "--out", str(d)],
-                              cwd=ROOT, capture_output=True, text=True, timeout=1200)
-        assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-        out[name] = d
-    return out
 
 
 def summary(quick, name) -> pd.DataFrame:
@@ -112,33 +98,77 @@ def test_a_metric_moved_beyond_its_tolerance_is_caught(quick):
 
 
 # ---------------------------------------------------------------- notebooks
-@pytest.mark.parametrize("notebook,env", [
-    ("youngs_modulus.ipynb", {"MPM_YOUNGS_MODULUS_DIR": "youngs_modulus", "MPM_SNOW_DIR": "youngs_modulus_snow"}),
-    ("particle_count.ipynb", {"MPM_PARTICLE_COUNT_DIR": "particle_count", "MPM_REFINEMENT_DIR": None}),
-])
-def test_notebook_runs_top_to_bottom_on_quick_results(quick, notebook, env, tmp_path_factory):
+def execute(notebook: str, env: dict[str, str]):
+    """Run analysis/<notebook> top to bottom (nbclient) with these environment variables; its code cells."""
     import nbformat
     from nbclient import NotebookClient
 
     saved = dict(os.environ)
     try:
-        for var, name in env.items():
-            if name is None:  # the refinement series: a small sweep of its own
-                d = tmp_path_factory.mktemp("refine")
-                proc = subprocess.run([sys.executable, "-m", "experiments.cli", "run",
-                                       "configs/particle_count_refinement.yaml", "--profile", "quick",
-                                       "--jobs", "2", "--out", str(d)], cwd=ROOT, capture_output=True,
-                                      text=True, timeout=900)
-                assert proc.returncode == 0, proc.stdout[-2000:]
-                os.environ[var] = str(d)
-            else:
-                os.environ[var] = str(quick[name])
+        os.environ.update(env)
         nb = nbformat.read(ROOT / "analysis" / notebook, as_version=4)
         NotebookClient(nb, timeout=600, kernel_name="python3",
                        resources={"metadata": {"path": str(ROOT / "analysis")}}).execute()
     finally:
         os.environ.clear()
         os.environ.update(saved)
-    errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
-              if o.get("output_type") == "error"]
-    assert not errors
+    cells = [c for c in nb.cells if c.cell_type == "code"]
+    errors = [o for c in cells for o in c.get("outputs", []) if o.get("output_type") == "error"]
+    assert not errors, errors[0]
+    return cells
+
+
+def printed(cells) -> str:
+    return "".join(o.get("text", "") for c in cells for o in c.get("outputs", []) if o.get("output_type") == "stream")
+
+
+@pytest.fixture(scope="session")
+def refinement(tmp_path_factory) -> Path:
+    d = tmp_path_factory.mktemp("refine")
+    proc = subprocess.run([sys.executable, "-m", "experiments.cli", "run", "configs/particle_count_refinement.yaml",
+                           "--profile", "quick", "--jobs", "2", "--no-plot", "--out", str(d)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return d
+
+
+def test_youngs_modulus_notebook_runs_top_to_bottom_on_quick_results(quick):
+    cells = execute("youngs_modulus.ipynb", {"MPM_YOUNGS_MODULUS_DIR": str(quick["youngs_modulus"]),
+                                             "MPM_SNOW_DIR": str(quick["youngs_modulus_snow"])})
+    text = printed(cells)
+    assert "fitted slope of contact duration against E" in text and "Snow with the fixed" in text
+    assert "no sweep here yet" not in text
+
+
+def test_particle_count_notebook_runs_top_to_bottom_on_quick_results(quick, refinement):
+    cells = execute("particle_count.ipynb", {"MPM_PARTICLE_COUNT_DIR": str(quick["particle_count"]),
+                                             "MPM_REFINEMENT_DIR": str(refinement)})
+    assert "observed order of convergence" in printed(cells)
+
+
+@pytest.mark.parametrize("notebook,present,missing,config,flag", [
+    ("youngs_modulus.ipynb", ("MPM_YOUNGS_MODULUS_DIR", "youngs_modulus"), "MPM_SNOW_DIR",
+     "configs/youngs_modulus_snow.yaml", "HAVE_SNOW"),
+    ("youngs_modulus.ipynb", ("MPM_SNOW_DIR", "youngs_modulus_snow"), "MPM_YOUNGS_MODULUS_DIR",
+     "configs/youngs_modulus.yaml", "HAVE_E"),
+    ("particle_count.ipynb", ("MPM_PARTICLE_COUNT_DIR", "particle_count"), "MPM_REFINEMENT_DIR",
+     "configs/particle_count_refinement.yaml", "HAVE_REFINE"),
+])
+def test_notebook_with_a_sweep_missing_prints_the_command_that_makes_it(quick, tmp_path, notebook, present,
+                                                                        missing, config, flag):
+    absent = tmp_path / "not_run_yet"
+    cells = execute(notebook, {present[0]: str(quick[present[1]]), missing: str(absent)})
+    assert f"sweep run {config} --out {absent}" in printed(cells)  # the command that makes the missing sweep
+    guarded = [c for c in cells if c.source.startswith("if HAVE_")]
+    skipped = [c for c in guarded if c.source.startswith(f"if {flag}:")]
+    assert skipped and not any(c.get("outputs") for c in skipped)  # the missing sweep's cells did nothing
+    assert any(c.get("outputs") for c in guarded if c not in skipped)  # the present sweep's cells ran
+
+
+@pytest.mark.parametrize("notebook", ["verification.ipynb", "speed_vs_error.ipynb"])
+def test_verification_notebooks_run_on_the_committed_reference(notebook):
+    figures = sorted((ROOT / "docs" / "figures").glob("*.png"))
+    before = {f: f.stat().st_mtime_ns for f in figures}
+    cells = execute(notebook, {"MPM_EXPORT_FIGURES": ""})
+    assert any(o.get("output_type") in ("execute_result", "display_data") for c in cells for o in c.outputs)
+    assert {f: f.stat().st_mtime_ns for f in figures} == before  # without MPM_EXPORT_FIGURES nothing is saved

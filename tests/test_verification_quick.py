@@ -23,7 +23,7 @@ def run_quick(tmp_path_factory):
     def run(case: str) -> pd.DataFrame:
         if case not in cache:
             out = tmp_path_factory.mktemp(case)
-            r = sweep("run", CONFIGS / f"{case}.yaml", "--profile", "quick", "--jobs", "1", "--out", out,
+            r = sweep("run", CONFIGS / f"{case}.yaml", "--profile", "quick", "--jobs", "1", "--no-plot", "--out", out,
                       cwd=ROOT, timeout=240)
             assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
             df = pd.read_csv(out / "summary.csv")
