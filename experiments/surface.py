@@ -65,7 +65,7 @@ def marching_cubes_mesh(x: np.ndarray, spacing: float) -> tuple[np.ndarray, np.n
     """Vertices (m) and triangles of the LEVEL iso surface of the splatted density (scikit-image)."""
     from skimage.measure import marching_cubes
 
-    cell = 0.5 * spacing
+    cell = spacing / 3.0  # fine enough that a lattice of particles does not alias into the cells
     rho, origin = density_grid(x, spacing, cell)
     if rho.max() <= LEVEL:
         return np.zeros((0, 3)), np.zeros((0, 3), int)
