@@ -74,7 +74,7 @@ def metric_columns(df, aliases: list[str]) -> list[str]:
     return [c for c in df.columns if c not in skip and df[c].dtype.kind in "fiu" and df[c].notna().any()]
 
 
-def _x_positions(df, x: str, log: bool) -> tuple[np.ndarray, list | None]:
+def _x_positions(df, x: str) -> tuple[np.ndarray, list | None]:
     """Plot positions of the x alias: the values themselves, or category indices with their labels."""
     vals = df[x].tolist()
     if all(_number(v) for v in vals):
@@ -88,7 +88,7 @@ def metric_figure(df, aliases: list[str], metric: str, units: dict[str, str], ti
     x = x_axis(df, aliases)
     others = [a for a in aliases if a != x and df[a].nunique(dropna=False) > 1]
     log = is_log_spaced(df[x].tolist())
-    pos, cats = _x_positions(df, x, log)
+    pos, cats = _x_positions(df, x)
     fig = Figure(figsize=(6.4, 4.2), dpi=110, constrained_layout=True)
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()

@@ -60,7 +60,14 @@ def to_blender(x: np.ndarray) -> np.ndarray:
     return np.column_stack([x[:, 0], -x[:, 2], x[:, 1]])
 
 
+def linear(color) -> tuple[float, float, float]:
+    """An sRGB colour (what the scene files give) as the linear RGB Blender's shader inputs take."""
+    c = np.asarray(color, float)[:3]
+    return tuple(float(v) for v in np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4))
+
+
 def _material(bpy, name: str, color, water: bool):
+    color = linear(color)
     mat = bpy.data.materials.new(name)
     mat.use_nodes = True
     bsdf = mat.node_tree.nodes["Principled BSDF"]
