@@ -69,6 +69,20 @@ def x_axis(df, aliases: list[str]) -> str:
     return max(pool, key=lambda a: df[a].nunique())
 
 
+def shown_aliases(df, aliases: list[str]) -> list[str]:
+    """The aliases worth naming: those that vary, less zip partners (an alias whose value follows from an
+    alias before it, e.g. `target_material` zipped with `material`)."""
+    keep: list[str] = []
+    for a in aliases:
+        values = df[a].astype(str)
+        if values.nunique() < 2:
+            continue
+        if any((values.groupby(df[b].astype(str)).nunique() == 1).all() for b in keep):
+            continue
+        keep.append(a)
+    return keep
+
+
 def metric_columns(df, aliases: list[str]) -> list[str]:
     skip = {*aliases, "status", "wall_time", "substeps", "diverged_check", "diverged_time", "point", "message"}
     return [c for c in df.columns if c not in skip and df[c].dtype.kind in "fiu" and df[c].notna().any()]
@@ -86,7 +100,7 @@ def _x_positions(df, x: str) -> tuple[np.ndarray, list | None]:
 def metric_figure(df, aliases: list[str], metric: str, units: dict[str, str], title: str) -> Figure:
     """One metric against the x axis, one line per combination of the other aliases; diverged points marked."""
     x = x_axis(df, aliases)
-    others = [a for a in aliases if a != x and df[a].nunique(dropna=False) > 1]
+    others = [a for a in shown_aliases(df, [x, *[a for a in aliases if a != x]]) if a != x]
     log = is_log_spaced(df[x].tolist())
     pos, cats = _x_positions(df, x)
     fig = Figure(figsize=(6.4, 4.2), dpi=110, constrained_layout=True)
@@ -174,6 +188,7 @@ def sheet_tiles(sweep_dir: Path, df, aliases: list[str], moments: int = SHEET_MO
     every moment) with their labels; None when no point stored snapshots. The moments run from 0 to the end
     of the longest run; a run that ended earlier shows its last snapshot, labelled "(end)"."""
     rows = df.head(SHEET_MAX_POINTS)
+    aliases = shown_aliases(df, aliases) or aliases[:1]
     files = [points.point_dir(sweep_dir, key) / RUN_FILE for key in rows["point"]]
     ends = [_end_time(f) if f.is_file() else None for f in files]
     if all(e is None for e in ends):
@@ -246,4 +261,5 @@ def plot_after_run(sweep_dir: str | os.PathLike) -> str:
 
 
 __all__ = ["FIGURE_PREFIX", "SHEET_FILE", "contact_sheet_of_sweep", "describe", "is_log_spaced", "metric_figure",
-           "plot_after_run", "plot_metric", "plot_sweep", "sheet_tiles", "sweep_units", "x_axis"]
+           "plot_after_run", "plot_metric", "plot_sweep", "sheet_tiles", "shown_aliases", "sweep_units",
+           "x_axis"]
