@@ -6,6 +6,8 @@
     python analysis/build_verification_notebooks.py --collect-speed results/speed_vs_error-full \
         results/speed_vs_error-mpm128                            # write results/reference/full/speed_vs_error.csv
 
+Executed on their own, the notebooks save their figures into docs/figures/ only with MPM_EXPORT_FIGURES=1.
+
 Both notebooks read the committed summaries in results/reference/full/ (written by `sweep run ... --profile
 full`, copied there), so they run without re-simulating anything.
 """
@@ -21,6 +23,7 @@ from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
 ROOT = Path(__file__).resolve().parents[1]
 
 SETUP = '''\
+import os
 from pathlib import Path
 import numpy as np
 import pandas as pd
@@ -31,7 +34,7 @@ from experiments.metrics.verification import observed_order
 ROOT = next(p for p in [Path.cwd(), *Path.cwd().parents] if (p / "configs" / "verification").is_dir())
 REF = ROOT / "results" / "reference" / "full"
 FIG = ROOT / "docs" / "figures"
-FIG.mkdir(parents=True, exist_ok=True)'''
+EXPORT = bool(os.environ.get("MPM_EXPORT_FIGURES"))  # save the figures into docs/figures/ (for the README)'''
 
 # ---------------------------------------------------------------------- verification notebook
 VERIFY_TABLE = '''\
@@ -110,7 +113,8 @@ ax.set_xlabel("dx (m)")
 ax.set_ylabel("relative error")
 ax.set_title("Verification cases: error against resolution")
 ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-fig.savefig(FIG / "verification_convergence.png", dpi=120, bbox_inches="tight")'''
+if EXPORT:
+    fig.savefig(FIG / "verification_convergence.png", dpi=120, bbox_inches="tight")'''
 
 # ---------------------------------------------------------------------- speed against error notebook
 SPEED_LOAD = '''\
@@ -184,7 +188,8 @@ cb.ax.set_yticklabels(["32", "64", "128"])
 cb.set_label("n_grid (large markers: cfl 0.6, small: 0.3)")
 fig.suptitle("Speed against error (configs/speed_vs_error.yaml): cost as stepping time (top) and "
              "particle-substeps (bottom)")
-fig.savefig(FIG / "speed_vs_error.png", dpi=110, bbox_inches="tight")'''
+if EXPORT:
+    fig.savefig(FIG / "speed_vs_error.png", dpi=110, bbox_inches="tight")'''
 
 SPEED_FRONT = '''\
 pd.concat([pareto(d) for _, d in df.groupby("case")])[
@@ -255,8 +260,11 @@ def main(argv: list[str]) -> int:
         nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
         nbformat.write(nb, ROOT / "analysis" / name)
     if "--figures" in argv:
+        import os
+
         import matplotlib
 
+        os.environ["MPM_EXPORT_FIGURES"] = "1"
         matplotlib.use("Agg")
         import pandas as pd
 

@@ -65,7 +65,7 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int | None = None, ex
               address: str | None = None, only: Mapping[str, Any] | None = None, retry_failed: bool = False,
               console: Console | None = None, threads: int | None = None, isolation: str = "warm",
               timeout: float | None = None, max_points: int = DEFAULT_MAX_POINTS,
-              max_memory: int = DEFAULT_MAX_MEMORY) -> int:
+              max_memory: int = DEFAULT_MAX_MEMORY, plot: bool = True) -> int:
     """Run the plan's unfinished points into `out`; 0 if every selected point ended ok (or diverged as
     expected), else 1. `jobs` (default: one per core, at most one per point) points run at once with
     `threads` Taichi threads each (default: cores // jobs); see experiments.executors for the rest."""
@@ -128,6 +128,10 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int | None = None, ex
                       highlight=False)
         if todo:
             console.print(clock.line(), highlight=False, soft_wrap=True)
+        if plot:  # the figures beside summary.csv, named on the last line
+            from .figures import plot_after_run
+
+            console.print(escape(plot_after_run(out)), highlight=False, soft_wrap=True)
         return 1 if len(bad) else 0
     finally:
         lock.close()

@@ -39,6 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--retry-failed", action="store_true", help="rerun points that failed or diverged")
     p.add_argument("--force", action="store_true",
                    help="run points estimated at more substeps than the limit (a stiffness that runs for hours)")
+    p.add_argument("--no-plot", action="store_true", help="skip the figures (`sweep plot DIR` draws them later)")
     p.set_defaults(func=main)
 
 
@@ -63,4 +64,4 @@ def main(args: argparse.Namespace) -> int:
     return run_sweep(plan, out, jobs=args.jobs, executor=executor,
                      address=args.address, only=only, retry_failed=args.retry_failed, threads=args.threads,
                      isolation=args.isolation, timeout=args.timeout, max_points=args.max_points,
-                     max_memory=int(args.max_memory * 2**20))
+                     max_memory=int(args.max_memory * 2**20), plot=not args.no_plot)
