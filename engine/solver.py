@@ -281,21 +281,24 @@ class Solver:
                 gv += dt * gravity[None]
                 for d in ti.static(range(dim)):
                     side = -1
-                    # node pad is x = 0 and node pad + cells is x = size. Nodes beyond are wall nodes; a
-                    # sticky or slip wall also holds the node on the wall itself, so that the particle layer
-                    # touching it cannot lift off, while a separating wall lets the body leave freely
+                    # node pad is x = 0 and node pad + cells is x = size: the nodes on and beyond a face are
+                    # wall nodes. Sticky stops them, slip removes their normal velocity, separate only the
+                    # part into the wall (vn < 0), so a body bounces and lifts off but does not sink in
                     lo_node, hi_node = pad[None], grid_n[None][d] - 2 - pad[None]
-                    if I_[d] < lo_node or (I_[d] == lo_node and wall_type[2 * d] != 2):
+                    face = False
+                    if I_[d] <= lo_node:
                         side = 2 * d
-                    elif I_[d] > hi_node or (I_[d] == hi_node and wall_type[2 * d + 1] != 2):
+                        face = I_[d] == lo_node
+                    elif I_[d] >= hi_node:
                         side = 2 * d + 1
+                        face = I_[d] == hi_node
                     if side >= 0:
                         sign = ti.select(side % 2 == 0, 1.0, -1.0)  # inward normal along axis d
                         vn = gv[d] * sign
                         t = wall_type[side]
                         if t == 0:
                             gv = ti.zero(gv)
-                        elif t == 1 or vn < 0:
+                        elif (t == 1 and face) or vn < 0:
                             gvt = gv
                             gvt[d] = 0.0
                             mu = wall_mu[side]
@@ -304,6 +307,18 @@ class Solver:
                                 gvt *= ti.max(0.0, 1.0 - mu * (-vn) / (vt + 1e-30))
                             gv = gvt
                 grid_v[I_] = gv
+
+        @ti.func
+        def held_by_faces(xp, vp, dt):
+            """The particle's velocity with the part that would carry it out through a box face removed: it
+            stops at the face (or where it is, if already beyond), and nothing holds it from moving back in."""
+            out = vp
+            for d in ti.static(range(dim)):
+                if vp[d] < 0:
+                    out[d] = ti.max(vp[d], ti.min(0.0, -xp[d] / dt))
+                elif vp[d] > 0:
+                    out[d] = ti.min(vp[d], ti.max(0.0, (upper[None][d] - xp[d]) / dt))
+            return out
 
         @ti.func
         def clear_node(I_):
@@ -353,10 +368,11 @@ class Solver:
                     new_C += (D_inv * wt) * g.outer_product(dpos)
                     if ti.static(flip):
                         dv += wt * (g - grid_v0[base + offset])
+                new_v = held_by_faces(x[p], new_v, dt)
                 x[p] += dt * new_v
                 if ti.static(flip):
                     r = flip_ratio[None]
-                    new_v = r * (v[p] + dv) + (1.0 - r) * new_v
+                    new_v = held_by_faces(x[p], r * (v[p] + dv) + (1.0 - r) * new_v, dt)
                 v[p] = new_v
                 C[p] = new_C
                 ti.atomic_max(max_v[None], new_v.norm_sqr())
@@ -433,8 +449,11 @@ class Solver:
                 ti.atomic_max(diag[DI["max_speed"]], v[p].norm())
                 for d in ti.static(range(dim)):
                     diag[DI["px"] + d] += m * v[p][d]
-                # angular momentum about the origin, with the APIC affine spin term
-                Bs = affine_D * dx * dx * m * C[p]
+                # angular momentum about the origin, with the affine spin term where the transfer carries
+                # it (APIC); PIC and FLIP particles hold no affine velocity, their C is only the G2P gradient
+                Bs = ti.Matrix.zero(ti.f64, dim, dim)
+                if ti.static(apic):
+                    Bs = affine_D * dx * dx * m * C[p]
                 if ti.static(dim == 2):
                     diag[DI["lz"]] += m * (x[p][0] * v[p][1] - x[p][1] * v[p][0]) + Bs[1, 0] - Bs[0, 1]
                 else:

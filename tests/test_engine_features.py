@@ -59,7 +59,9 @@ def test_separate_floor_lets_a_dropped_block_rebound():
     sim = Simulation(Domain(dim=2, size=(1.0, 0.5), n_grid=40), [obj], walls=Walls(bottom=Wall("separate")))
     vy = [f.diagnostics["object_velocity"][0, 1] for f in sim.frames(0.3, 100)]
     impact = -min(vy)
-    assert impact == pytest.approx((2 * 9.81 * 0.1) ** 0.5, rel=0.1)  # fell 0.1 m
+    # fell 0.1 m, less the reach of the grid contact: the face node feels the body 1.5 dx before it arrives
+    reach = 1.5 * sim.domain.dx
+    assert (2 * 9.81 * (0.1 - reach)) ** 0.5 < impact < 1.02 * (2 * 9.81 * 0.1) ** 0.5
     assert max(vy[int(np.argmin(vy)):]) > 0.5 * impact  # and came back up
 
 

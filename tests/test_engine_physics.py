@@ -80,9 +80,10 @@ def test_stiff_drop_completes_with_adaptive_dt_and_bounded_energy():
         assert frame.stats.cfl_wave <= 0.4 + 1e-6
     assert np.isfinite(totals).all()
     assert max(totals) <= e0 * 1.02  # energy never rises above its start (no external work but gravity)
-    # the block reached the floor (centre of mass at about half its height, 0.05 m) and bounced off it
+    # the block reached the floor (centre of mass at about half its height, 0.05 m, within the 1.5 dx reach
+    # of the grid contact) and bounced off it
     lowest = int(np.argmin(com_y))
-    assert 0.04 < com_y[lowest] < 0.06
+    assert 0.04 < com_y[lowest] < 0.05 + 1.5 * sim.domain.dx
     assert max(com_y[lowest:]) > com_y[lowest] + 0.02
     c = (1e7 * 0.7 / (1.3 * 0.4) / 1000.0) ** 0.5
     assert substeps >= 0.25 * c / (0.4 * sim.domain.dx)  # dt followed the sound speed
