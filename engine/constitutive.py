@@ -46,6 +46,14 @@ def make_updates(dim: int, viscous: bool = True):
         return tau
 
     @ti.func
+    def water_volume(J, prm):
+        """J after the free-surface clamp: without tension the fluid never stretches (J <= 1)."""
+        out = J
+        if prm[COL["tension"]] == 0.0:
+            out = ti.min(J, 1.0)
+        return out
+
+    @ti.func
     def water_psi(J, prm):
         return 0.5 * prm[COL["lam"]] * (J - 1.0) ** 2
 
@@ -155,6 +163,7 @@ def make_updates(dim: int, viscous: bool = True):
         U, sig, V = svd(F)
         return hencky_psi(prm[COL["mu"]], prm[COL["lam"]], log_sig(sig))
 
-    return dict(water=water, water_psi=water_psi, corotated=corotated, corotated_energy=corotated_energy,
+    return dict(water=water, water_volume=water_volume, water_psi=water_psi, corotated=corotated,
+                corotated_energy=corotated_energy,
                 neo_hookean=neo_hookean, neo_hookean_energy=neo_hookean_energy, snow=snow,
                 snow_energy=snow_energy, hardening=hardening, sand=sand, sand_energy=sand_energy)

@@ -13,7 +13,7 @@ from enum import IntEnum
 from typing import ClassVar
 
 # Column layout of the per-object parameter table (engine field `obj_param`).
-PARAM_COLUMNS = ("mu", "lam", "rho", "theta_c", "theta_s", "xi", "h_min", "h_max", "alpha", "viscosity")
+PARAM_COLUMNS = ("mu", "lam", "rho", "theta_c", "theta_s", "xi", "h_min", "h_max", "alpha", "viscosity", "tension")
 N_PARAMS = len(PARAM_COLUMNS)
 COL = {name: i for i, name in enumerate(PARAM_COLUMNS)}
 
@@ -90,10 +90,15 @@ def _row(**kw: float) -> list[float]:
 
 @dataclass(frozen=True)
 class Water(Material):
-    """Weakly compressible fluid: psi = K/2 (J-1)^2, optional Newtonian viscosity (Pa s)."""
+    """Weakly compressible fluid: psi = K/2 (J-1)^2, optional Newtonian viscosity (Pa s).
+
+    `tension` False is the free-surface model: the fluid carries no tension, J is clamped at 1 from above
+    (pressure K (1 - J) >= 0), so a stretched region opens a void instead of pulling back. True keeps the
+    J-based law in both directions (the fluid pulls back when J > 1)."""
 
     bulk_modulus: float = 2.0e5  # Pa; sound speed sqrt(K/rho)
     viscosity: float = 0.0  # Pa s
+    tension: bool = False
     kind: ClassVar[Kind] = Kind.WATER
     type_name: ClassVar[str] = "water"
 
@@ -102,9 +107,11 @@ class Water(Material):
         _positive("bulk_modulus", self.bulk_modulus)
         if self.viscosity < 0:
             raise ValueError(f"viscosity: must be >= 0, got {self.viscosity}")
+        if not isinstance(self.tension, bool):
+            raise ValueError(f"tension: must be true or false, got {self.tension!r}")
 
     def row(self) -> list[float]:
-        return _row(lam=self.bulk_modulus, rho=self.density, viscosity=self.viscosity)
+        return _row(lam=self.bulk_modulus, rho=self.density, viscosity=self.viscosity, tension=float(self.tension))
 
     def p_wave_speed(self) -> float:
         return math.sqrt(self.bulk_modulus / self.density)

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .materials import Material
+from .materials import Kind, Material
 
 
 @dataclass
@@ -15,6 +15,9 @@ class ParticleSet:
 
     `positions` (N, dim) m; `velocities` (N, dim) m/s or None for rest. With the consistent mass model each
     particle gets volume/N and mass density*volume/N, so the masses sum to density*volume.
+    `J` (N,) or None (1): the initial volume ratio of water particles (a pre-compressed state such as a
+    hydrostatic pool); positions and `volume` are the compressed state, so each particle's reference
+    volume, and with it its mass, is its share of `volume` divided by J.
     """
 
     name: str
@@ -23,6 +26,7 @@ class ParticleSet:
     volume: float
     velocities: np.ndarray | None = None
     color: int = 0xFFFFFF
+    J: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         self.positions = np.ascontiguousarray(self.positions, dtype=np.float64)
@@ -39,6 +43,12 @@ class ParticleSet:
         if not self.volume > 0:
             raise ValueError(f"{self.name}: volume must be > 0, got {self.volume}")
         self.material.validate()
+        if self.J is not None:
+            self.J = np.ascontiguousarray(self.J, dtype=np.float64)
+            if self.material.kind != Kind.WATER:
+                raise ValueError(f"{self.name}: an initial J is for water only, got {self.material.type_name}")
+            if self.J.shape != (self.n,) or not (np.isfinite(self.J).all() and (self.J > 0).all()):
+                raise ValueError(f"{self.name}: J must be {self.n} finite values > 0")
 
     @property
     def n(self) -> int:

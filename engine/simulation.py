@@ -130,12 +130,16 @@ class Simulation:
         vols = np.zeros_like(ms)
         objs = np.zeros(max(n0, 1), np.int32)
         kinds = np.zeros_like(objs)
+        js = np.ones_like(ms)
         i = 0
         params = np.zeros((s.sz.n_objects, s.obj_param.n), dtype=np.float64)
         for o_id, o in enumerate(self.objects):
             sl = slice(i, i + o.n)
             xs[sl], vs[sl] = o.positions, o.velocities
             pv = self.particle_volume(o)
+            if o.J is not None:  # compressed start: reference volume = current share / J
+                js[sl] = o.J
+                pv = pv / o.J
             vols[sl], ms[sl] = pv, pv * o.material.density
             objs[sl], kinds[sl] = o_id, int(o.material.kind)
             params[o_id] = o.material.row()
@@ -143,7 +147,7 @@ class Simulation:
         for k, e in enumerate(self.emitters):
             params[len(self.objects) + k] = e.material.row()
         s.obj_param.from_numpy(params.astype(fdt))
-        s.load(xs, vs, ms, vols, objs, kinds, n0)
+        s.load(xs, vs, ms, vols, objs, kinds, js, n0)
         s.grid_n[None] = list(self.grid_shape)
         s.n_obj[None] = self.n_objects
         codes, mus = self.walls.table(dim)

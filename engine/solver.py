@@ -221,7 +221,7 @@ class Solver:
             for kk in ti.static(kinds):
                 if ti.static(single) or k == int(kk):
                     if ti.static(kk == Kind.WATER):
-                        J[p] *= 1.0 + dt * C[p].trace()
+                        J[p] = upd["water_volume"](J[p] * (1.0 + dt * C[p].trace()), prm)
                         tau = upd["water"](J[p], prm, C[p])
                         c2 = wave_speed2(prm, J[p], 1.0)
                     else:
@@ -542,7 +542,8 @@ class Solver:
 
         @ti.kernel
         def load(xs: ti.types.ndarray(), vs: ti.types.ndarray(), ms: ti.types.ndarray(),
-                 vols: ti.types.ndarray(), objs: ti.types.ndarray(), kinds_: ti.types.ndarray(), n: ti.i32):
+                 vols: ti.types.ndarray(), objs: ti.types.ndarray(), kinds_: ti.types.ndarray(),
+                 js: ti.types.ndarray(), n: ti.i32):
             for p in range(n):
                 for d in ti.static(range(dim)):
                     x[p][d] = xs[p, d]
@@ -556,7 +557,7 @@ class Solver:
                 if ti.static(st.has_F):
                     F[p] = ti.Matrix.identity(float, dim)
                 if ti.static(st.has_J):
-                    J[p] = 1.0
+                    J[p] = js[p]
                 if ti.static(st.has_Jp):
                     Jp[p] = 1.0
                 if ti.static(st.plastic):

@@ -7,6 +7,7 @@ import warnings
 
 import numpy as np
 
+from .initial_state import hydrostatic_J, top_of
 from .materials import make as make_material
 from .sampling import sample, spacing_for
 from .schema import SIDES, EmitterSpec, SceneSpec, color_int
@@ -41,6 +42,16 @@ def initial_velocities(spec: SceneSpec, name: str, x: np.ndarray) -> np.ndarray:
     return v
 
 
+def initial_J(spec: SceneSpec, name: str, x: np.ndarray) -> np.ndarray | None:
+    """The hydrostatic J of a water object marked `hydrostatic` (its highest point is the free surface)."""
+    o = spec.objects[name]
+    if not o.hydrostatic:
+        return None
+    shape, g = placed(spec, name), np.asarray(spec.gravity, float)
+    top = top_of(shape.to_world(shape.shape.hull_points()), g)
+    return hydrostatic_J(x, top, g, o.material.density, o.material.bulk_modulus)
+
+
 def particle_sets(spec: SceneSpec) -> list:
     from engine import ParticleSet
 
@@ -48,7 +59,8 @@ def particle_sets(spec: SceneSpec) -> list:
     for name, o in spec.objects.items():
         x = spec.positions(name)
         out.append(ParticleSet(name, x.copy(), make_material(o.material), volume=placed(spec, name).measure,
-                               velocities=initial_velocities(spec, name, x), color=color_int(o.color)))
+                               velocities=initial_velocities(spec, name, x), color=color_int(o.color),
+                               J=initial_J(spec, name, x)))
     return out
 
 

@@ -149,11 +149,18 @@ class ObjectSpec(Strict):
     velocity: Vector | None = None  # m/s of the centre of mass; default rest
     angular_velocity: float | Vector = 0.0  # rad/s about the centre of mass; 3D: a vector
     color: str | None = None
+    hydrostatic: bool = False  # water only: start pre-compressed by its own weight (a pool at rest)
 
     @field_validator("color", mode="before")
     @classmethod
     def _color(cls, v):
         return color_hex(v)
+
+    @model_validator(mode="after")
+    def _hydrostatic_needs_water(self):
+        if self.hydrostatic and self.material.type != "water":
+            raise ValueError(f"hydrostatic: needs a water material, got {self.material.type!r}")
+        return self
 
 
 class EmitterSpec(Strict):
