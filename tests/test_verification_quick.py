@@ -102,9 +102,10 @@ def test_dam_break(run_quick):
     # the front never outruns Ritter's frictionless shallow-water bound Z = 1 + 2T over the data's time range
     # (measured margin 1.2-1.5 in Z)
     assert row["dam.ritter_margin"] > 0
-    # RMS distance to Martin & Moyce (mm2) below 0.6 in Z at n_grid 32 (measured 0.52; the inviscid,
-    # frictionless model runs ahead of the experiment, see docs/verification.md)
-    assert row["dam.rms"] < 0.6
+    # RMS distance to Martin & Moyce (mm2) below 0.4 in Z at n_grid 32 (measured 0.315 with slip walls and
+    # the hydrostatic start, 0.52 with the old separating walls that let the column sink a cell; the
+    # inviscid, frictionless model runs ahead of the experiment, see docs/verification.md)
+    assert row["dam.rms"] < 0.4
 
 
 def test_sand_collapse(run_quick):

@@ -4,8 +4,9 @@ name: fountain
 description: "classic fountain: one upward water jet (lab report section 4.1)"
 domain: {dim: 2, size: [1.0, 1.0], n_grid: 128}
 gravity: [0, -9.81]
-# slip walls: the pool that forms may slide along them but not bounce off the floor
-walls: {default: {type: slip, friction: 0.0}, top: {type: separate}}
+# separating walls: the pool that forms rests on the floor and the spray may leave the side walls (water
+# carries no tension, so nothing pulls it back onto them)
+walls: {default: {type: separate, friction: 0.0}}
 time: {duration: 2.0, fps: 60, cfl: 0.4}
 numerics: {kernel: quadratic, transfer: apic, mass_model: consistent}
 emitters:

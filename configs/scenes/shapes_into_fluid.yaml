@@ -5,13 +5,15 @@ name: shapes_into_fluid
 description: "disk, rectangle and triangle of elastic shot into a pool: drag vs contact area (section 4.3)"
 domain: {dim: 2, size: [1.5, 1.0], n_grid: 192}
 gravity: [0, -9.81]
-# slip walls hold the pool: water may slide along them but not jump off (no ambient pressure here)
-walls: {default: {type: slip}, top: {type: separate}}
+# separating walls hold the pool; it starts at the hydrostatic pressure of its weight, so it stays at rest
+# until the bodies arrive
+walls: {default: {type: separate}}
 time: {duration: 1.0, fps: 60}
 objects:
   pool:
     shape: {type: box, size: [1.5, 0.4]}
     position: [0.75, 0.2]
+    hydrostatic: true
     material: {type: water}
     color: "#3399ff"
   disk:

@@ -4,7 +4,7 @@ name: tricolor_fountain
 description: "three coloured water jets that meet and mix (lab report section 4.1)"
 domain: {dim: 2, size: [1.0, 1.0], n_grid: 128}
 gravity: [0, -9.81]
-walls: {default: {type: slip}, top: {type: separate}}
+walls: {default: {type: separate}}
 time: {duration: 2.5, fps: 60}
 emitters:
   red:
