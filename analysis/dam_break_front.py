@@ -42,16 +42,34 @@ def front(run) -> tuple[np.ndarray, np.ndarray]:
     return run["time"].values.astype(float) * math.sqrt(2 * g / a), x / a
 
 
+def speed(T: np.ndarray, Z: np.ndarray, lo: float, hi: float) -> float:
+    """Least-squares dZ/dT over lo <= T <= hi."""
+    sel = (T >= lo) & (T <= hi)
+    return float(np.polyfit(T[sel], Z[sel], 1)[0]) if sel.sum() >= 2 else float("nan")
+
+
+def best_lag(T: np.ndarray, Z: np.ndarray, data: np.ndarray) -> tuple[float, float]:
+    """The delay dT of the experiment (a slow gate release) that best aligns the run with it, and the RMS
+    in Z left after it, over the data points inside the run's time range and short of the far wall."""
+    use = data[(data[:, 0] <= T[-1]) & (data[:, 1] <= Z.max() - 0.5)]
+    lags = np.linspace(0.0, 1.0, 201)
+    rms = [np.sqrt(np.mean((np.interp(use[:, 0] - d, T, Z) - use[:, 1]) ** 2)) for d in lags]
+    i = int(np.argmin(rms))
+    return float(lags[i]), float(rms[i])
+
+
 def table(sweep_dir: str) -> tuple[list[str], list[tuple]]:
     mm = MARTIN_MOYCE["mm2"]
     rows, curves = [], []
-    head = "| point | " + " | ".join(f"Z(T={T})" for T in TIMES) + " | dZ/dT, T 2-4 |"
+    head = ("| point | " + " | ".join(f"Z(T={T})" for T in TIMES)
+            + " | dZ/dT, T 2-4 | dZ/dT, T 4-5.5 | lag dT | RMS after the lag |")
     rows.append(head)
-    rows.append("|" + "---|" * (len(TIMES) + 2))
+    rows.append("|" + "---|" * (len(TIMES) + 5))
     for label, ref in (("Martin & Moyce (experiment)", mm), ("Koshizuka & Oka (MPS, inviscid)", KOSHIZUKA_OKA)):
         zs = [f"{np.interp(T, ref[:, 0], ref[:, 1]):.2f}" if T <= ref[-1, 0] else "-" for T in TIMES]
-        rows.append(f"| {label} | " + " | ".join(zs) + " | - |")
-    rows.append("| Ritter, Z = 1 + 2 T | " + " | ".join(f"{1 + 2 * T:.2f}" for T in TIMES) + " | 2 |")
+        rows.append(f"| {label} | " + " | ".join(zs) + f" | {speed(ref[:, 0], ref[:, 1], 2, 4):.2f} | "
+                    f"{speed(ref[:, 0], ref[:, 1], 4, 5.7):.2f} | - | - |")
+    rows.append("| Ritter, Z = 1 + 2 T | " + " | ".join(f"{1 + 2 * T:.2f}" for T in TIMES) + " | 2 | 2 | - | - |")
     df = list_points(sweep_dir)
     aliases = list(df.columns[:list(df.columns).index("status")])
     for _, p in df.iterrows():
@@ -65,9 +83,9 @@ def table(sweep_dir: str) -> tuple[list[str], list[tuple]]:
         for t in TIMES:
             z = np.interp(t, T, Z)
             zs.append(f"{z:.2f} ({100 * (z / np.interp(t, mm[:, 0], mm[:, 1]) - 1):+.0f} %)")
-        sel = (T >= 2.0) & (T <= 4.0)
-        speed = np.polyfit(T[sel], Z[sel], 1)[0]
-        rows.append(f"| {label} | " + " | ".join(zs) + f" | {speed:.2f} |")
+        lag, rms = best_lag(T, Z, mm)
+        rows.append(f"| {label} | " + " | ".join(zs) + f" | {speed(T, Z, 2, 4):.2f} | {speed(T, Z, 4, 5.5):.2f} | "
+                    f"{lag:.2f} | {rms:.3f} |")
         curves.append((label, T, Z))
     return rows, curves
 
