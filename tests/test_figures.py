@@ -98,7 +98,8 @@ def test_sweep_plot_redraws_and_no_plot_skips(tmp_path, capsys):
     assert r.returncode == 0, r.stderr[-2000:]
     out = tmp_path / "out"
     assert not list(out.glob("figure_*.png")) and not (out / SHEET_FILE).exists()
-    assert "summary:" in r.stderr.strip().splitlines()[-1]  # the run ends with its summary, no figures line
+    last = r.stderr.strip().splitlines()[-1]  # the run ends with its timing line, no figures line
+    assert last.startswith("time:") and not any(ln.startswith("figures (") for ln in r.stderr.splitlines())
     assert main(["plot", str(out)]) == 0
     line = capsys.readouterr().out.strip().splitlines()[-1]
     assert line.startswith("figures (") and "figure_max_speed.png" in line and SHEET_FILE in line
