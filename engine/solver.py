@@ -340,20 +340,17 @@ class Solver:
                     # wall nodes. Sticky stops them, slip removes their normal velocity, separate only the
                     # part into the wall (vn < 0), so a body bounces and lifts off but does not sink in
                     lo_node, hi_node = pad[None], grid_n[None][d] - 2 - pad[None]
-                    face = False
                     if I_[d] <= lo_node:
                         side = 2 * d
-                        face = I_[d] == lo_node
                     elif I_[d] >= hi_node:
                         side = 2 * d + 1
-                        face = I_[d] == hi_node
                     if side >= 0:
                         sign = ti.select(side % 2 == 0, 1.0, -1.0)  # inward normal along axis d
                         vn = gv[d] * sign
                         t = wall_type[side]
                         if t == 0:
                             gv = ti.zero(gv)
-                        elif (t == 1 and face) or vn < 0:
+                        elif t == 1 or vn < 0:
                             gvt = gv
                             gvt[d] = 0.0
                             mu = wall_mu[side]
