@@ -3,10 +3,38 @@
 from __future__ import annotations
 
 import os
+import time
+from pathlib import Path
 
 import taichi as ti
 
 _STATE: dict = {}
+# Taichi guards its offline kernel cache with a lock file that it creates and deletes; a process killed
+# while holding it (SIGKILL, out of memory) leaves the file behind, and from then on every process fails to
+# take the lock, silently skips the cache and compiles every kernel again (~7 s per process on 2 cores).
+# Taichi holds the lock for well under a second (loading or dumping the cache's index), so a lock older
+# than this is stale.
+STALE_LOCK_SECONDS = 60.0
+CACHE_LOCK = "ticache.lock"
+
+
+def cache_dir() -> Path:
+    """Where Taichi keeps its offline kernel cache."""
+    from taichi.lang import impl
+
+    return Path(os.environ.get("TI_OFFLINE_CACHE_FILE_PATH") or impl.default_cfg().offline_cache_file_path)
+
+
+def clear_stale_cache_lock(directory: Path | None = None, older_than: float = STALE_LOCK_SECONDS) -> bool:
+    """Remove the kernel cache's lock file when it is older than `older_than` seconds; True if removed."""
+    lock = (directory or cache_dir()) / CACHE_LOCK
+    try:
+        if time.time() - lock.stat().st_mtime > older_than:
+            lock.unlink()
+            return True
+    except FileNotFoundError:
+        pass
+    return False
 
 
 def init(arch: str = "cpu", threads: int | None = None, precision: str = "f32", seed: int = 0,
@@ -30,6 +58,8 @@ def init(arch: str = "cpu", threads: int | None = None, precision: str = "f32", 
         kwargs["arch"] = getattr(ti, arch)
     else:
         raise ValueError(f"arch: must be 'cpu', 'cuda', 'gpu', 'vulkan' or 'metal', got {arch!r}")
+    if offline_cache:
+        clear_stale_cache_lock()
     ti.init(**kwargs)
     _STATE.update(want, threads=threads or os.cpu_count(), arch=arch)
     return dict(_STATE)
