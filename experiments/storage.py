@@ -3,7 +3,8 @@
 Layout (docs/architecture.md, "Run file"): dimensions `frame` and `snapshot` (both unlimited, appended
 as the run goes), `particle` (pool capacity), `axis` (x, y[, z]) and `object`. Every variable carries
 `units` and `long_name`. The global attribute `complete` is 0 until `RunWriter.finish` sets it to 1;
-the file is flushed after every frame, so a run killed mid-way leaves a readable file with complete=0.
+frames are written and marked valid in blocks, so a run killed mid-way leaves a readable file with
+complete=0.
 
     with RunWriter(path, sim, scene=spec.to_dict(), record=Record(("position",), every=2)) as w:
         for frame in sim.frames(duration, fps):
@@ -47,6 +48,12 @@ PARTICLE_FIELDS: dict[str, tuple[str, str, str]] = {
     "position": ("x", "m", "particle position"),
     "velocity": ("v", "m/s", "particle velocity"),
 }
+# frame variable <- diagnostics key (engine.Simulation.diagnostics)
+SCALAR_DIAGNOSTICS = (("kinetic_energy", "kinetic"), ("gravitational_energy", "gravitational"),
+                      ("elastic_energy", "elastic"), ("plastic_work", "plastic"), ("total_energy", "total"),
+                      ("total_mass", "mass"), ("max_speed", "max_speed"))
+OBJECT_DIAGNOSTICS = (("com", "object_com"), ("com_velocity", "object_velocity"), ("bbox_min", "object_bbox_min"),
+                      ("bbox_max", "object_bbox_max"))
 H5_NAMES = {"object": "_nc4_non_coord_object"}  # variable -> HDF5 dataset, where h5netcdf renames it
 MATERIAL_CODES = "0 water, 1 elastic corotated, 2 elastic neo-Hookean, 3 snow, 4 sand"
 
@@ -115,7 +122,6 @@ class RunWriter:
         self.sim = sim
         self.dim = int(sim.domain.dim)
         self.n_frames = 0
-        self._rows: list[dict] = []  # diagnostics not yet written
         self._last_flush = self._last_fsync = time.monotonic()
         self.n_snapshots = 0
         self.closed = False
@@ -146,7 +152,7 @@ class RunWriter:
         checkpoint's); what the killed run wrote after them is overwritten."""
         self = cls.__new__(cls)
         self.path, self.sim, self.dim = Path(path), sim, int(sim.domain.dim)
-        self._rows, self.closed = [], False
+        self.closed = False
         self._last_flush = self._last_fsync = time.monotonic()
         self._open()
         h = self.h5
@@ -163,6 +169,13 @@ class RunWriter:
 
     def _open(self) -> None:
         self.h5 = h5py.File(self.path, "r+")
+        names = ["time", *(v for v, _ in SCALAR_DIAGNOSTICS), "momentum", "angular_momentum", "substeps",
+                 "dt_min", "dt_max", "cfl_wave", "cfl_advective"]
+        if len(self.sim.object_names):
+            names += [v for v, _ in OBJECT_DIAGNOSTICS]
+        self._ds = {v: self._h5(v) for v in names}  # dataset handles: a lookup by name costs ~40 us
+        self._cols = {v: np.empty((FLUSH_FRAMES, *ds.shape[1:]), ds.dtype) for v, ds in self._ds.items()}
+        self._n_buf = 0
 
     # ------------------------------------------------------------------ layout
     def _var(self, name: str, dims: tuple[str, ...], dtype: Any, units: str, long_name: str,
@@ -311,32 +324,36 @@ class RunWriter:
     # ------------------------------------------------------------------ frames
     def append(self, frame: Any, sim: Any | None = None, *, snapshot: bool | None = None) -> None:
         """Append one frame of diagnostics; also a particle snapshot every `record.every` frames (or if
-        `snapshot` is True). Diagnostics are buffered and written in blocks (at a snapshot, every
-        FLUSH_FRAMES frames or FLUSH_SECONDS of wall time, and at the end), so a killed run loses at most
-        that much of its tail and the file stays readable."""
+        `snapshot` is True). Diagnostics are buffered in columns and written in blocks, and what was written
+        is marked valid, every FLUSH_FRAMES frames or FLUSH_SECONDS of wall time and at the end, so a
+        killed run loses at most that much of its tail and the file stays readable. A snapshot is written
+        when it is taken and counted valid at the next mark."""
         sim = sim or self.sim
-        d, s = frame.diagnostics, frame.stats
-        n_obj = len(sim.object_names)
-        self._rows.append({
-            "time": float(frame.time), "kinetic_energy": d["kinetic"], "gravitational_energy": d["gravitational"],
-            "elastic_energy": d["elastic"], "plastic_work": d["plastic"], "total_energy": d["total"],
-            "total_mass": d["mass"], "momentum": np.asarray(d["momentum"], dtype=np.float64),
-            "angular_momentum": (float(np.asarray(d["angular_momentum"]).reshape(-1)[-1]) if self.dim == 2
-                                 else np.asarray(d["angular_momentum"], dtype=np.float64)),
-            "max_speed": d["max_speed"],
-            "dt_min": s.dt_min if s.substeps and math.isfinite(s.dt_min) else np.nan,
-            "dt_max": s.dt_max if s.substeps else np.nan, "substeps": int(s.substeps),
-            "cfl_wave": s.cfl_wave, "cfl_advective": s.cfl_advective,
-            **({"com": d["object_com"], "com_velocity": d["object_velocity"], "bbox_min": d["object_bbox_min"],
-                "bbox_max": d["object_bbox_max"]} if n_obj else {}),
-        })
+        i = self._n_buf
+        if i == FLUSH_FRAMES:
+            self._flush_frames()
+            i = 0
+        d, s, c = frame.diagnostics, frame.stats, self._cols
+        c["time"][i] = frame.time
+        for var, key in SCALAR_DIAGNOSTICS:
+            c[var][i] = d[key]
+        c["momentum"][i] = d["momentum"]
+        c["angular_momentum"][i] = np.asarray(d["angular_momentum"]).reshape(-1)[-1] if self.dim == 2 \
+            else d["angular_momentum"]
+        n = int(s.substeps)
+        c["substeps"][i] = n
+        c["dt_min"][i] = s.dt_min if n and math.isfinite(s.dt_min) else np.nan
+        c["dt_max"][i] = s.dt_max if n else np.nan
+        c["cfl_wave"][i], c["cfl_advective"][i] = s.cfl_wave, s.cfl_advective
+        if "com" in c:
+            for var, key in OBJECT_DIAGNOSTICS:
+                c[var][i] = d[key]
+        self._n_buf = i + 1
         if snapshot is None:
             snapshot = frame.index % self.record.every == 0
         if snapshot and self.record.fields:
-            self._flush_frames()
             self._snapshot(frame, sim)
-            self._mark()
-        elif len(self._rows) >= FLUSH_FRAMES or time.monotonic() - self._last_flush > FLUSH_SECONDS:
+        if self._n_buf >= FLUSH_FRAMES or time.monotonic() - self._last_flush > FLUSH_SECONDS:
             self._flush_frames()
             self._mark()
 
@@ -353,18 +370,16 @@ class RunWriter:
                 ds.resize((size,))
 
     def _flush_frames(self) -> None:
-        """Write the buffered diagnostics rows as one block along `frame`."""
-        rows, self._rows = self._rows, []
+        """Write the buffered diagnostics columns as one block along `frame`."""
+        n, self._n_buf = self._n_buf, 0
         self._last_flush = time.monotonic()
-        if not rows:
+        if not n:
             return
-        i0, n = self.n_frames, len(rows)
+        i0 = self.n_frames
         if i0 + n > self._planned[0]:
             self._grow("frame", 0, i0 + n)
-        h = self.h5
-        for key in rows[0]:
-            block = np.stack([np.asarray(r[key], dtype=np.float64) for r in rows])
-            h[key][i0:i0 + n] = block.reshape((n, *h[key].shape[1:]))
+        for var, col in self._cols.items():
+            self._ds[var][i0:i0 + n] = col[:n]
         self.n_frames += n
 
     def _snapshot(self, frame: Any, sim: Any) -> None:
@@ -431,10 +446,37 @@ def _fsync_path(path: Path) -> None:
         os.close(fd)
 
 
+def _remember_read_only_dimension_sizes() -> None:
+    """h5netcdf works out the size of an unlimited dimension (`frame`, `snapshot`) from every variable that
+    uses it, on every shape query, so opening a run file with xarray made O(variables^2) HDF5 reference
+    look-ups (~0.4 s a file, paid by every point's metrics). A file opened read-only cannot change size
+    under its reader here (a run file is only ever appended by its own writer), so each size is kept once
+    read. Files opened for writing are left as h5netcdf has them."""
+    from h5netcdf.dimensions import Dimension
+
+    if getattr(Dimension, "_size_remembered", False):
+        return
+    computed = Dimension.size.fget
+
+    def size(self):
+        if self._parent._root._writable:
+            return computed(self)
+        try:
+            return self.__dict__["_read_size"]
+        except KeyError:
+            value = self.__dict__["_read_size"] = computed(self)
+            return value
+
+    Dimension.size = property(size, doc=Dimension.size.__doc__)
+    Dimension._size_remembered = True
+
+
 def open_run_file(path: str | os.PathLike, **kwargs: Any):
     """The run file as a lazily loaded xarray Dataset; an unfinished file (complete=0) is cut to the frames
     and snapshots it marks valid (attributes `valid_frames`, `valid_snapshots`)."""
     import xarray as xr
+
+    _remember_read_only_dimension_sizes()
 
     ds = xr.open_dataset(Path(path), engine="h5netcdf", **kwargs)
     if int(ds.attrs.get("complete", 1)) or "valid_frames" not in ds.attrs:
