@@ -24,7 +24,10 @@ DI = {k: i for i, k in enumerate(DIAG)}
 CHECK = ("nan", "outside", "min_J", "max_J", "nan_particle", "outside_particle", "j_particle", "worst")
 CI = {k: i for i, k in enumerate(CHECK)}
 N_DIAG, N_CHECK = len(DIAG), len(CHECK)
+# the check columns the frame pass reduces per block: counts summed, first particles and min J minimised
+CHECK_PARTS = ("nan", "nan_particle", "j_particle", "outside", "outside_particle", "min_J", "max_J")
 SLAB_WIDTH = 8  # grid nodes per slab of the colored (lock-free) scatter
+DIAG_BLOCK = 256  # particles per partial sum of the diagnostics (fixed: sums independent of threads)
 FRAME_BLOCK = 64  # frames whose results stay on the device between two pulls
 
 
@@ -142,12 +145,11 @@ class Solver:
         self.max_c = ti.field(float, ())
         self.max_v = ti.field(float, ())
         self.max_gradv = ti.field(float, ())
-        self.diag = ti.field(ti.f64, len(DIAG))  # sums in f64 whatever the working precision
-        self.obj_mass = ti.field(ti.f64, sz.n_objects)
-        self.obj_mx = ti.Vector.field(dim, ti.f64, sz.n_objects)
-        self.obj_mv = ti.Vector.field(dim, ti.f64, sz.n_objects)
-        self.obj_lo = ti.Vector.field(dim, ti.f64, sz.n_objects)
-        self.obj_hi = ti.Vector.field(dim, ti.f64, sz.n_objects)
+        # per-frame diagnostics: partial sums in f64 (whatever the working precision) per block of particles
+        n_blocks = (cap + DIAG_BLOCK - 1) // DIAG_BLOCK
+        self.part = ti.field(ti.f64, (n_blocks, len(DIAG)))
+        self.part_obj = ti.field(ti.f64, (n_blocks, sz.n_objects, 1 + 4 * dim))
+        self.part_ck = ti.field(ti.f64, (n_blocks, len(CHECK_PARTS)))
         self.check = ti.field(float, len(CHECK))
         self.stress_out = ti.field(float, cap)
         # colored scatter: particles binned into slabs of SLAB_WIDTH nodes along one axis; slabs of one
@@ -471,8 +473,7 @@ class Solver:
                     j = J[p]
             return j
 
-        diag, n_obj, n_obj_f = self.diag, self.sz.n_objects, self.n_obj
-        obj_mass, obj_mx, obj_mv, obj_lo, obj_hi = self.obj_mass, self.obj_mx, self.obj_mv, self.obj_lo, self.obj_hi
+        n_obj, n_obj_f = self.sz.n_objects, self.n_obj
         affine_D = 0.25 if quadratic else 1.0 / 3.0
 
         n_out = N_DIAG + n_obj * (1 + 4 * dim)
@@ -483,72 +484,141 @@ class Solver:
         self.frame_buf = ti.field(ti.f64, (FRAME_BLOCK + 1, self.frame_width))  # last row: scratch
         frame_buf, worst_col = self.frame_buf, n_out + N_CHECK
 
+        n_per = 1 + 4 * dim  # per object: mass, m x, m v, bbox min, bbox max
+        part, part_obj, part_ck = self.part, self.part_obj, self.part_ck
+        CHECK_COLUMN = tuple(CI[k] for k in CHECK_PARTS)
+        CHECK_START = (0.0, 1e30, 1e30, 0.0, 1e30, 1e30, -1e30)  # identity of each part's reduction
+
         @ti.func
-        def reduce_diagnostics(row):
-            """All reductions of one frame, summed serially in f64 (exact order, no atomic contention on the
-            per-object sums), written into frame_buf[row]: the DIAG scalars, then per object its mass, m x,
-            m v, bounding-box min and max."""
-            for i in range(N_DIAG):
-                diag[i] = 0.0
-            diag[DI["min_J"]] = 1e30
-            diag[DI["max_J"]] = -1e30
-            for o in range(n_obj_f[None]):
-                obj_mass[o] = 0.0
-                obj_mx[o] = ti.zero(obj_mx[o])
-                obj_mv[o] = ti.zero(obj_mv[o])
-                obj_lo[o] = ti.Vector([1e30] * dim)
-                obj_hi[o] = ti.Vector([-1e30] * dim)
+        def reduce_diagnostics(row, j_lo, j_hi, checks: ti.template()):
+            """All reductions of one frame into frame_buf[row]: the DIAG scalars, then per object its mass,
+            m x, m v, bounding-box min and max, and with `checks` the check vector (as check_particles) in
+            the same pass over the particles. Parallel over fixed blocks of DIAG_BLOCK particles, each
+            summed in order in f64 into its own partial row, then the partials summed in block order: the
+            same sums, to the bit, whatever the thread count."""
+            n = n_active[None]
+            lo = origin[None] + (pad[None] - outside_margin) * dxf[None]
+            hi = upper[None] + outside_margin * dxf[None]
+            nb = (n + DIAG_BLOCK - 1) // DIAG_BLOCK
             dx = dxf[None]
-            ti.loop_config(serialize=True)
-            for p in range(n_active[None]):
-                m = ti.cast(mass[p], ti.f64)
-                ke = 0.5 * m * v[p].norm_sqr()
-                if ti.static(apic):
-                    ke += 0.5 * m * affine_D * dx * dx * C[p].norm_sqr()
-                diag[DI["kinetic"]] += ke
-                diag[DI["gravitational"]] += -m * gravity[None].dot(x[p])
-                diag[DI["elastic"]] += vol[p] * energy_density(p)
-                if ti.static(st.plastic):
-                    diag[DI["plastic"]] += pw[p]
-                diag[DI["mass"]] += m
-                ti.atomic_max(diag[DI["max_speed"]], v[p].norm())
-                for d in ti.static(range(dim)):
-                    diag[DI["px"] + d] += m * v[p][d]
-                # angular momentum about the origin, with the affine spin term where the transfer carries
-                # it (APIC); PIC and FLIP particles hold no affine velocity, their C is only the G2P gradient
-                Bs = ti.Matrix.zero(ti.f64, dim, dim)
-                if ti.static(apic):
-                    Bs = affine_D * dx * dx * m * C[p]
-                if ti.static(dim == 2):
-                    diag[DI["lz"]] += m * (x[p][0] * v[p][1] - x[p][1] * v[p][0]) + Bs[1, 0] - Bs[0, 1]
-                else:
-                    Lp = m * x[p].cross(v[p])
-                    diag[DI["lx"]] += Lp[0] + Bs[2, 1] - Bs[1, 2]
-                    diag[DI["ly"]] += Lp[1] + Bs[0, 2] - Bs[2, 0]
-                    diag[DI["lz"]] += Lp[2] + Bs[1, 0] - Bs[0, 1]
-                j = det_of(p)
-                ti.atomic_min(diag[DI["min_J"]], j)
-                ti.atomic_max(diag[DI["max_J"]], j)
-                o = obj[p]
-                obj_mass[o] += m
-                obj_mx[o] += m * x[p]
-                obj_mv[o] += m * v[p]
-                ti.atomic_min(obj_lo[o], x[p])
-                ti.atomic_max(obj_hi[o], x[p])
-            for i in range(N_DIAG):
-                frame_buf[row, i] = diag[i]
-            for o in range(n_obj_f[None]):
-                k = N_DIAG + o * (1 + 4 * dim)
-                frame_buf[row, k] = obj_mass[o]
-                for d in ti.static(range(dim)):
-                    frame_buf[row, k + 1 + d] = obj_mx[o][d]
-                    frame_buf[row, k + 1 + dim + d] = obj_mv[o][d]
-                    frame_buf[row, k + 1 + 2 * dim + d] = obj_lo[o][d]
-                    frame_buf[row, k + 1 + 3 * dim + d] = obj_hi[o][d]
+            for b in range(nb):
+                acc = ti.Vector.zero(ti.f64, N_DIAG)
+                acc[DI["min_J"]] = 1e30
+                acc[DI["max_J"]] = -1e30
+                acc_o = ti.Matrix.zero(ti.f64, n_obj, n_per)  # per object of the compiled bucket
+                ck = ti.Vector(CHECK_START, ti.f64)
+                for o in ti.static(range(n_obj)):
+                    for k in ti.static(range(dim)):
+                        acc_o[o, 1 + 2 * dim + k] = 1e30
+                        acc_o[o, 1 + 3 * dim + k] = -1e30
+                for p in range(b * DIAG_BLOCK, ti.min(n, (b + 1) * DIAG_BLOCK)):
+                    m = ti.cast(mass[p], ti.f64)
+                    xp, vp = ti.cast(x[p], ti.f64), ti.cast(v[p], ti.f64)
+                    ke = 0.5 * m * vp.norm_sqr()
+                    if ti.static(apic):
+                        ke += 0.5 * m * affine_D * dx * dx * ti.cast(C[p].norm_sqr(), ti.f64)
+                    acc[DI["kinetic"]] += ke
+                    acc[DI["gravitational"]] += -m * ti.cast(gravity[None], ti.f64).dot(xp)
+                    acc[DI["elastic"]] += ti.cast(vol[p] * energy_density(p), ti.f64)
+                    if ti.static(st.plastic):
+                        acc[DI["plastic"]] += ti.cast(pw[p], ti.f64)
+                    acc[DI["mass"]] += m
+                    acc[DI["max_speed"]] = ti.max(acc[DI["max_speed"]], vp.norm())
+                    for d in ti.static(range(dim)):
+                        acc[DI["px"] + d] += m * vp[d]
+                    # angular momentum about the origin, with the affine spin term where the transfer carries
+                    # it (APIC); PIC and FLIP particles hold no affine velocity, their C is only the G2P gradient
+                    Bs = ti.Matrix.zero(ti.f64, dim, dim)
+                    if ti.static(apic):
+                        Bs = affine_D * dx * dx * m * ti.cast(C[p], ti.f64)
+                    if ti.static(dim == 2):
+                        acc[DI["lz"]] += m * (xp[0] * vp[1] - xp[1] * vp[0]) + Bs[1, 0] - Bs[0, 1]
+                    else:
+                        Lp = m * xp.cross(vp)
+                        acc[DI["lx"]] += Lp[0] + Bs[2, 1] - Bs[1, 2]
+                        acc[DI["ly"]] += Lp[1] + Bs[0, 2] - Bs[2, 0]
+                        acc[DI["lz"]] += Lp[2] + Bs[1, 0] - Bs[0, 1]
+                    j = ti.cast(det_of(p), ti.f64)
+                    acc[DI["min_J"]] = ti.min(acc[DI["min_J"]], j)
+                    acc[DI["max_J"]] = ti.max(acc[DI["max_J"]], j)
+                    if ti.static(checks):
+                        jw = det_of(p)
+                        if (finite_particle(p) & finite(jw)) == 0:
+                            ck[0] += 1.0
+                            ck[1] = ti.min(ck[1], p)
+                        else:
+                            ck[5] = ti.min(ck[5], j)
+                            ck[6] = ti.max(ck[6], j)
+                            if jw < j_lo or jw > j_hi:
+                                ck[2] = ti.min(ck[2], p)
+                            out = 0
+                            for d in ti.static(range(dim)):
+                                if x[p][d] < lo[d] or x[p][d] > hi[d]:
+                                    out = 1
+                            if out:
+                                ck[3] += 1.0
+                                ck[4] = ti.min(ck[4], p)
+                    op = obj[p]
+                    for o in ti.static(range(n_obj)):
+                        if op == o:
+                            acc_o[o, 0] += m
+                            for d in ti.static(range(dim)):
+                                acc_o[o, 1 + d] += m * xp[d]
+                                acc_o[o, 1 + dim + d] += m * vp[d]
+                                acc_o[o, 1 + 2 * dim + d] = ti.min(acc_o[o, 1 + 2 * dim + d], xp[d])
+                                acc_o[o, 1 + 3 * dim + d] = ti.max(acc_o[o, 1 + 3 * dim + d], xp[d])
+                for i in ti.static(range(N_DIAG)):
+                    part[b, i] = acc[i]
+                if ti.static(checks):
+                    for i in ti.static(range(len(CHECK_PARTS))):
+                        part_ck[b, i] = ck[i]
+                for o in range(n_obj_f[None]):
+                    for k in ti.static(range(n_per)):
+                        part_obj[b, o, k] = acc_o[o, k]
+            for i in range(N_DIAG):  # partials in block order
+                tot = ti.cast(0.0, ti.f64)
+                if i == DI["min_J"]:
+                    tot = 1e30
+                elif i == DI["max_J"]:
+                    tot = -1e30
+                for b in range(nb):
+                    if i == DI["min_J"]:
+                        tot = ti.min(tot, part[b, i])
+                    elif i == DI["max_J"] or i == DI["max_speed"]:
+                        tot = ti.max(tot, part[b, i])
+                    else:
+                        tot += part[b, i]
+                frame_buf[row, i] = tot
+            for o, k in ti.ndrange(n_obj_f[None], n_per):
+                tot = ti.cast(0.0, ti.f64)
+                if k >= 1 + 2 * dim:
+                    tot = ti.select(k >= 1 + 3 * dim, -1e30, 1e30)
+                for b in range(nb):
+                    if k >= 1 + 3 * dim:
+                        tot = ti.max(tot, part_obj[b, o, k])
+                    elif k >= 1 + 2 * dim:
+                        tot = ti.min(tot, part_obj[b, o, k])
+                    else:
+                        tot += part_obj[b, o, k]
+                frame_buf[row, N_DIAG + o * n_per + k] = tot
+            if ti.static(checks):
+                for i in ti.static(range(len(CHECK_PARTS))):
+                    tot = ti.cast(ti.static(CHECK_START[i]), ti.f64)
+                    for b in range(nb):
+                        if ti.static(i in (0, 3)):
+                            tot += part_ck[b, i]
+                        elif ti.static(i == 6):
+                            tot = ti.max(tot, part_ck[b, i])
+                        else:
+                            tot = ti.min(tot, part_ck[b, i])
+                    frame_buf[row, n_out + CHECK_COLUMN[i]] = tot
+                if frame_buf[row, n_out + CI["j_particle"]] > 1e29:  # J range only reported with a J failure
+                    frame_buf[row, n_out + CI["min_J"]] = 1e30
+                    frame_buf[row, n_out + CI["max_J"]] = -1e30
 
         @ti.kernel
         def diagnostics(row: ti.i32):
-            reduce_diagnostics(row)
+            reduce_diagnostics(row, 0.0, 0.0, False)
 
         check = self.check
         outside_margin = 2.0
@@ -631,10 +701,7 @@ class Solver:
             """End of a frame in one launch, into frame_buf[row]: the checks, the diagnostics and, when the CFL
             check failed (`need_worst`) or the energy came near its limit (total - e_base > e_near), the
             lowest-index particle at least as fast as `speed2` (-1 otherwise)."""
-            check_particles(j_lo, j_hi)
-            for i in range(N_CHECK):
-                frame_buf[row, n_out + i] = check[i]
-            reduce_diagnostics(row)
+            reduce_diagnostics(row, j_lo, j_hi, True)
             total = frame_buf[row, DI["kinetic"]] + frame_buf[row, DI["gravitational"]] + frame_buf[row, DI["elastic"]]
             frame_buf[row, worst_col] = -1.0
             if need_worst != 0 or total - e_base > e_near:
@@ -669,7 +736,6 @@ class Solver:
         stress_out = self.stress_out
         pool = [f for f in (x, v, C, F, J, Jp, pw, mass, vol, obj, kind, birth, stress_out, order) if f is not None]
         grids = [f for f in (grid_v, grid_m, grid_v0) if f is not None]
-        per_object = [self.obj_mass, self.obj_mx, self.obj_mv, self.obj_lo, self.obj_hi]
 
         @ti.kernel
         def reset():
@@ -681,11 +747,9 @@ class Solver:
             for f in ti.static(grids):
                 for I in ti.grouped(f):
                     f[I] = ti.zero(f[I])
-            for f in ti.static(per_object):
-                for o in range(n_obj):
-                    f[o] = ti.zero(f[o])
-            for i in range(N_DIAG):
-                diag[i] = 0.0
+            for f in ti.static((part, part_obj, part_ck)):
+                for I in ti.grouped(f):
+                    f[I] = 0.0
             for i in range(N_CHECK):
                 check[i] = 0.0
             for i in range(n_slabs + 1):
