@@ -44,11 +44,13 @@ def run_arrays(pdir):
 
 @pytest.fixture(scope="module")
 def three_runs(tmp_path_factory):
-    """The same two points run warm in one order, warm in the other, and each in a fresh process."""
+    """The same two points run warm in one order, warm in the other, and each in a fresh process; the warm
+    ones on two Taichi threads, the fresh ones on one (results must not depend on the thread count either)."""
     tmp = tmp_path_factory.mktemp("warm")
     outs = {}
-    for name, values, extra in (("ab", [1.0e3, 3.0e3], ["--jobs", "1"]), ("ba", [3.0e3, 1.0e3], ["--jobs", "1"]),
-                                ("process", [1.0e3, 3.0e3], ["--jobs", "2", "--isolation", "process"])):
+    for name, values, extra in (("ab", [1.0e3, 3.0e3], ["--jobs", "1", "--threads", "2"]),
+                                ("ba", [3.0e3, 1.0e3], ["--jobs", "1", "--threads", "2"]),
+                                ("process", [1.0e3, 3.0e3], ["--jobs", "2", "--threads", "1", "--isolation", "process"])):
         f = write(tmp, experiment(values), name=f"{name}.yaml")
         r = sweep("run", f, "--out", name, *extra, cwd=tmp)
         assert r.returncode == 0, r.stderr
