@@ -459,13 +459,13 @@ def _remember_read_only_dimension_sizes() -> None:
     computed = Dimension.size.fget
 
     def size(self):
-        if self._parent._root._writable:
+        root = self._parent._root
+        if root._writable:
             return computed(self)
-        try:
-            return self.__dict__["_read_size"]
-        except KeyError:
-            value = self.__dict__["_read_size"] = computed(self)
-            return value
+        known = root.__dict__.setdefault("_read_dimension_sizes", {})  # per open file (h5netcdf makes a new
+        if self._h5path not in known:  # Dimension object on many look-ups)
+            known[self._h5path] = computed(self)
+        return known[self._h5path]
 
     Dimension.size = property(size, doc=Dimension.size.__doc__)
     Dimension._size_remembered = True
