@@ -86,18 +86,11 @@ def check_memory(spec: Any, limit: int | None = None) -> None:
 
 
 def substeps_estimate(spec: Any) -> float:
-    """Substeps the run will take: duration / dt with dt from the fastest initial wave and particle speed."""
-    from .scene.materials import make
+    """Substeps the run will take (`experiments.cost.estimate` of the resolved scene: duration over the
+    CFL step of the fastest wave plus the fastest initial, emitted or free-fall speed)."""
+    from .cost import estimate
 
-    t = spec.time
-    if t.fixed_dt is not None:
-        return spec.duration / t.fixed_dt
-    bodies = [*spec.objects.values(), *spec.emitters.values()]
-    c = max(make(b.material).p_wave_speed() for b in bodies)
-    v = max([math.hypot(*(o.velocity or [0.0])) for o in spec.objects.values()]
-            + [e.speed for e in spec.emitters.values()] + [0.0])
-    dt = min(t.max_dt, t.cfl * spec.dx / (c + v)) if c + v > 0 else t.max_dt
-    return spec.duration / dt
+    return estimate(spec.to_dict()).substeps
 
 
 def check_substeps(spec: Any, *, force: bool = False, limit: float = MAX_SUBSTEPS) -> None:
