@@ -377,8 +377,8 @@ class Simulation:
     # ------------------------------------------------------------------ output
     def diagnostics(self) -> dict:
         """Energies (J), mass (kg), momenta, max speed, and per-object centre of mass, velocity, bbox."""
-        s = self.solver
-        s.diagnostics(FRAME_BLOCK)
+        s = self.solver  # the frame-end kernel into its scratch row (its checks and worst particle unused)
+        s.frame_end(FRAME_BLOCK, -math.inf, math.inf, math.inf, 0.0, math.inf, 0)
         return self._unpack(s.frame_buf.to_numpy()[FRAME_BLOCK:, :s.n_diag_out])[0]
 
     def _unpack(self, bufs: np.ndarray) -> list[dict]:

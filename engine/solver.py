@@ -490,12 +490,12 @@ class Solver:
         CHECK_START = (0.0, 1e30, 1e30, 0.0, 1e30, 1e30, -1e30)  # identity of each part's reduction
 
         @ti.func
-        def reduce_diagnostics(row, j_lo, j_hi, checks: ti.template()):
+        def reduce_diagnostics(row, j_lo, j_hi):
             """All reductions of one frame into frame_buf[row]: the DIAG scalars, then per object its mass,
-            m x, m v, bounding-box min and max, and with `checks` the check vector (as check_particles) in
-            the same pass over the particles. Parallel over fixed blocks of DIAG_BLOCK particles, each
-            summed in order in f64 into its own partial row, then the partials summed in block order: the
-            same sums, to the bit, whatever the thread count."""
+            m x, m v, bounding-box min and max, and the check vector (as check_particles), in one pass over
+            the particles. Parallel over fixed blocks of DIAG_BLOCK particles, each reduced in order in f64
+            into its own partial row, then the partials reduced in block order: the same sums, to the bit,
+            whatever the thread count."""
             n = n_active[None]
             lo = origin[None] + (pad[None] - outside_margin) * dxf[None]
             hi = upper[None] + outside_margin * dxf[None]
@@ -541,23 +541,22 @@ class Solver:
                     j = ti.cast(det_of(p), ti.f64)
                     acc[DI["min_J"]] = ti.min(acc[DI["min_J"]], j)
                     acc[DI["max_J"]] = ti.max(acc[DI["max_J"]], j)
-                    if ti.static(checks):
-                        jw = det_of(p)
-                        if (finite_particle(p) & finite(jw)) == 0:
-                            ck[0] += 1.0
-                            ck[1] = ti.min(ck[1], p)
-                        else:
-                            ck[5] = ti.min(ck[5], j)
-                            ck[6] = ti.max(ck[6], j)
-                            if jw < j_lo or jw > j_hi:
-                                ck[2] = ti.min(ck[2], p)
-                            out = 0
-                            for d in ti.static(range(dim)):
-                                if x[p][d] < lo[d] or x[p][d] > hi[d]:
-                                    out = 1
-                            if out:
-                                ck[3] += 1.0
-                                ck[4] = ti.min(ck[4], p)
+                    jw = det_of(p)
+                    if (finite_particle(p) & finite(jw)) == 0:
+                        ck[0] += 1.0
+                        ck[1] = ti.min(ck[1], p)
+                    else:
+                        ck[5] = ti.min(ck[5], j)
+                        ck[6] = ti.max(ck[6], j)
+                        if jw < j_lo or jw > j_hi:
+                            ck[2] = ti.min(ck[2], p)
+                        out = 0
+                        for d in ti.static(range(dim)):
+                            if x[p][d] < lo[d] or x[p][d] > hi[d]:
+                                out = 1
+                        if out:
+                            ck[3] += 1.0
+                            ck[4] = ti.min(ck[4], p)
                     op = obj[p]
                     for o in ti.static(range(n_obj)):
                         if op == o:
@@ -569,9 +568,8 @@ class Solver:
                                 acc_o[o, 1 + 3 * dim + d] = ti.max(acc_o[o, 1 + 3 * dim + d], xp[d])
                 for i in ti.static(range(N_DIAG)):
                     part[b, i] = acc[i]
-                if ti.static(checks):
-                    for i in ti.static(range(len(CHECK_PARTS))):
-                        part_ck[b, i] = ck[i]
+                for i in ti.static(range(len(CHECK_PARTS))):
+                    part_ck[b, i] = ck[i]
                 for o in range(n_obj_f[None]):
                     for k in ti.static(range(n_per)):
                         part_obj[b, o, k] = acc_o[o, k]
@@ -601,24 +599,19 @@ class Solver:
                     else:
                         tot += part_obj[b, o, k]
                 frame_buf[row, N_DIAG + o * n_per + k] = tot
-            if ti.static(checks):
-                for i in ti.static(range(len(CHECK_PARTS))):
-                    tot = ti.cast(ti.static(CHECK_START[i]), ti.f64)
-                    for b in range(nb):
-                        if ti.static(i in (0, 3)):
-                            tot += part_ck[b, i]
-                        elif ti.static(i == 6):
-                            tot = ti.max(tot, part_ck[b, i])
-                        else:
-                            tot = ti.min(tot, part_ck[b, i])
-                    frame_buf[row, n_out + CHECK_COLUMN[i]] = tot
-                if frame_buf[row, n_out + CI["j_particle"]] > 1e29:  # J range only reported with a J failure
-                    frame_buf[row, n_out + CI["min_J"]] = 1e30
-                    frame_buf[row, n_out + CI["max_J"]] = -1e30
-
-        @ti.kernel
-        def diagnostics(row: ti.i32):
-            reduce_diagnostics(row, 0.0, 0.0, False)
+            for i in ti.static(range(len(CHECK_PARTS))):
+                tot = ti.cast(ti.static(CHECK_START[i]), ti.f64)
+                for b in range(nb):
+                    if ti.static(i in (0, 3)):
+                        tot += part_ck[b, i]
+                    elif ti.static(i == 6):
+                        tot = ti.max(tot, part_ck[b, i])
+                    else:
+                        tot = ti.min(tot, part_ck[b, i])
+                frame_buf[row, n_out + CHECK_COLUMN[i]] = tot
+            if frame_buf[row, n_out + CI["j_particle"]] > 1e29:  # J range only reported with a J failure
+                frame_buf[row, n_out + CI["min_J"]] = 1e30
+                frame_buf[row, n_out + CI["max_J"]] = -1e30
 
         check = self.check
         outside_margin = 2.0
@@ -701,7 +694,7 @@ class Solver:
             """End of a frame in one launch, into frame_buf[row]: the checks, the diagnostics and, when the CFL
             check failed (`need_worst`) or the energy came near its limit (total - e_base > e_near), the
             lowest-index particle at least as fast as `speed2` (-1 otherwise)."""
-            reduce_diagnostics(row, j_lo, j_hi, True)
+            reduce_diagnostics(row, j_lo, j_hi)
             total = frame_buf[row, DI["kinetic"]] + frame_buf[row, DI["gravitational"]] + frame_buf[row, DI["elastic"]]
             frame_buf[row, worst_col] = -1.0
             if need_worst != 0 or total - e_base > e_near:
@@ -786,7 +779,7 @@ class Solver:
                 stress_out[p] = ti.sqrt(1.5 * (dev * dev).sum())
 
         self.particle_stress = particle_stress
-        self.substep, self.diagnostics, self.run_checks = substep, diagnostics, run_checks
+        self.substep, self.run_checks = substep, run_checks
         self.worst_particle, self.load, self.reset, self.frame_end = worst_particle, load, reset, frame_end
 
         if st.emitters:
