@@ -14,7 +14,8 @@ block-drop scene in this process. Reported per sweep:
 Per-frame cost: the block-drop scene at a fixed dt of 5e-5 s for 0.1 s (2,000 substeps either way) at
 4,000 and at 10 frames per second; (wall at 4000 fps - wall at 10 fps) / (frames difference), for the engine
 alone (`Simulation.frames`) and through `run_scene` (run.nc written, snapshots every 40 frames), in process
-CPU time (robust on a shared machine; one Taichi thread) and in wall time. Median of three. The last line
+CPU time (robust on a shared machine; one Taichi thread) and in wall time. Each the smallest of five
+alternating pairs (a difference of two noisy timings: the minimum is what the machine can do). The last line
 printed is one JSON object.
 
     python benchmarks/sweep_overhead.py                 # quick profile, 1 repeat
@@ -61,7 +62,7 @@ def run_sweep(profile: str | None, isolation: str, out: Path, jobs: int | None, 
             "fit_per_substep_ms": 1e3 * float(slope), "timing_line": r.stderr.strip().splitlines()[-1]}
 
 
-def frame_cost(repeats: int = 3) -> dict:
+def frame_cost(repeats: int = 5) -> dict:
     """ms per output frame outside the substeps (see the module docstring)."""
     from experiments.runner import run_scene
     from experiments.scene_bridge import load_scene
@@ -91,7 +92,7 @@ def frame_cost(repeats: int = 3) -> dict:
             (c_lo, w_lo, n_lo), (c_hi, w_hi, n_hi) = fn(10), fn(4000)
             cpu.append(1e3 * (c_hi - c_lo) / (n_hi - n_lo))
             wall.append(1e3 * (w_hi - w_lo) / (n_hi - n_lo))
-        out[f"{name}_cpu_ms"], out[f"{name}_wall_ms"] = statistics.median(cpu), statistics.median(wall)
+        out[f"{name}_cpu_ms"], out[f"{name}_wall_ms"] = min(cpu), min(wall)
     shutil.rmtree(tmp, ignore_errors=True)
     return out
 
