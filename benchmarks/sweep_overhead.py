@@ -14,8 +14,8 @@ block-drop scene in this process. Reported per sweep:
 Per-frame cost: the block-drop scene at a fixed dt of 5e-5 s for 0.1 s (2,000 substeps either way) at
 4,000 and at 10 frames per second; (wall at 4000 fps - wall at 10 fps) / (frames difference), for the engine
 alone (`Simulation.frames`) and through `run_scene` (run.nc written, snapshots every 40 frames), in process
-CPU time (robust on a shared machine; one Taichi thread) and in wall time. Each the smallest of five
-alternating pairs (a difference of two noisy timings: the minimum is what the machine can do). The last line
+CPU time (robust on a shared machine; one Taichi thread) and in wall time. Five alternating pairs; the
+smallest time of each side is taken (the minimum is what the machine can do; load only adds). The last line
 printed is one JSON object.
 
     python benchmarks/sweep_overhead.py                 # quick profile, 1 repeat
@@ -87,12 +87,11 @@ def frame_cost(repeats: int = 5) -> dict:
     engine(10), scene(10)  # compile
     out = {"particles": int(spec(10).build(threads=1).n_active)}
     for name, fn in (("engine", engine), ("run_scene", scene)):
-        cpu, wall = [], []
-        for _ in range(repeats):
-            (c_lo, w_lo, n_lo), (c_hi, w_hi, n_hi) = fn(10), fn(4000)
-            cpu.append(1e3 * (c_hi - c_lo) / (n_hi - n_lo))
-            wall.append(1e3 * (w_hi - w_lo) / (n_hi - n_lo))
-        out[f"{name}_cpu_ms"], out[f"{name}_wall_ms"] = min(cpu), min(wall)
+        runs = [(fn(10), fn(4000)) for _ in range(repeats)]  # alternating (few frames, many frames)
+        n = runs[0][1][2] - runs[0][0][2]
+        for unit, k in (("cpu", 0), ("wall", 1)):
+            lo, hi = min(r[0][k] for r in runs), min(r[1][k] for r in runs)
+            out[f"{name}_{unit}_ms"] = 1e3 * (hi - lo) / n
     shutil.rmtree(tmp, ignore_errors=True)
     return out
 
