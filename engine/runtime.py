@@ -14,7 +14,7 @@ _STATE: dict = {}
 # take the lock, silently skips the cache and compiles every kernel again (~7 s per process on 2 cores).
 # Taichi holds the lock for well under a second (loading or dumping the cache's index), so a lock older
 # than this is stale.
-STALE_LOCK_SECONDS = 60.0
+STALE_LOCK_SECONDS = 30.0
 CACHE_LOCK = "ticache.lock"
 
 
