@@ -8,12 +8,12 @@
 
 from __future__ import annotations
 
-import math
 import os
 from pathlib import Path
 from typing import Any
 
 from . import points
+from .conditions import SELECT_RTOL, is_number, same_value
 from .errors import ConfigError
 from .storage import RUN_FILE, open_run_file
 from .summary import METRICS_NC, dataset, load_meta, table
@@ -42,15 +42,7 @@ def list_points(sweep_dir: str | os.PathLike):
 _MISSING = object()  # 'no match' (None is a valid axis value: e.g. fixed_dt null)
 
 
-def _close(a: Any, b: Any, rtol: float) -> bool:
-    if isinstance(a, bool) or isinstance(b, bool):
-        return a == b
-    if isinstance(a, int | float) and isinstance(b, int | float):
-        return math.isclose(float(a), float(b), rel_tol=rtol, abs_tol=0.0 if float(b) else rtol)
-    return str(a) == str(b)
-
-
-def find_point(sweep_dir: str | os.PathLike, rtol: float = 1e-6, **alias_values: Any) -> dict:
+def find_point(sweep_dir: str | os.PathLike, rtol: float = SELECT_RTOL, **alias_values: Any) -> dict:
     """The planned point whose alias values match (floats: the nearest value within rtol)."""
     meta = load_meta(sweep_dir)
     aliases = meta["aliases"]
@@ -61,12 +53,11 @@ def find_point(sweep_dir: str | os.PathLike, rtol: float = 1e-6, **alias_values:
     cands = meta["points"]
     for a, want in alias_values.items():
         have = sorted({p["values"][a] for p in cands}, key=str)
-        if isinstance(want, int | float) and not isinstance(want, bool) and all(
-                isinstance(h, int | float) for h in have):
+        if is_number(want) and all(is_number(h) for h in have):
             nearest = min(have, key=lambda h: abs(float(h) - float(want)))
-            match = nearest if _close(nearest, want, rtol) else _MISSING
+            match = nearest if same_value(nearest, want, rtol) else _MISSING
         else:
-            match = next((h for h in have if _close(h, want, rtol)), _MISSING)
+            match = next((h for h in have if same_value(h, want, rtol) or str(h) == str(want)), _MISSING)
         if match is _MISSING:
             raise ConfigError(f"no point with {a}={want!r}; available: {', '.join(map(repr, have))}",
                               where=str(sweep_dir))
@@ -79,7 +70,7 @@ def find_point(sweep_dir: str | os.PathLike, rtol: float = 1e-6, **alias_values:
     return cands[0]
 
 
-def open_run(sweep_dir: str | os.PathLike, rtol: float = 1e-6, **alias_values: Any):
+def open_run(sweep_dir: str | os.PathLike, rtol: float = SELECT_RTOL, **alias_values: Any):
     """The run.nc of the point with these alias values, as a lazily loaded xarray Dataset."""
     p = find_point(sweep_dir, rtol=rtol, **alias_values)
     path = points.point_dir(sweep_dir, p["key"]) / RUN_FILE

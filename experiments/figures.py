@@ -22,8 +22,9 @@ from matplotlib.figure import Figure
 
 from . import points
 from .api import open_sweep
+from .status import DIVERGED, EXPECTED, FAILED
 from .storage import RUN_FILE
-from .summary import DIVERGED, EXPECTED, FAILED, load_meta, table
+from .summary import load_meta, table
 
 FIGURE_PREFIX = "figure_"
 SHEET_FILE = "snapshots.png"

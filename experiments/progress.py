@@ -13,8 +13,8 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from . import points
+from .status import BAD, EXPECTED, OK
 from .storage import read_json
-from .summary import BAD, EXPECTED, OK
 
 STYLE = {OK: "green", EXPECTED: "yellow", "diverged": "red", "failed": "bold red", "pending": "dim",
          "running": "cyan"}

@@ -25,9 +25,8 @@ from typing import Any
 from . import checkpoint, points
 from .errors import ConfigError, disk_fault
 from .provenance import now
+from .status import DIVERGED, FAILED, INTERRUPTED, OK
 from .storage import RUN_FILE, Record, RunWriter, open_run_file, write_json_atomic
-
-OK, DIVERGED, FAILED, INTERRUPTED = "ok", "diverged", "failed", "interrupted"
 
 
 @dataclass

@@ -17,15 +17,12 @@ import numpy as np
 
 from . import points
 from .errors import ConfigError
+from .status import BAD, DAMAGED, DIVERGED, EXPECTED, FAILED, OK, PENDING, RUNNING, STALE  # noqa: F401 - re-exported
 from .storage import read_json, write_text_atomic
 
 SWEEP_FILE = "sweep.json"
 SUMMARY_CSV = "summary.csv"
 METRICS_NC = "metrics.nc"
-OK, DIVERGED, EXPECTED, FAILED, PENDING, RUNNING = "ok", "diverged", "diverged (expected)", "failed", "pending", \
-    "running"
-DAMAGED = "damaged"  # finished, but a file no longer matches its DONE record: redone by `sweep run`
-BAD = (FAILED, DIVERGED)  # statuses that make `sweep run` exit 1
 FIXED = ("status", "wall_time", "step_time", "substeps")
 TRAILING = ("diverged_check", "diverged_time", "point", "message")
 
