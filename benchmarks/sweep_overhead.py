@@ -64,7 +64,7 @@ def run_sweep(profile: str | None, isolation: str, out: Path, jobs: int | None, 
 def frame_cost(repeats: int = 3) -> dict:
     """ms per output frame outside the substeps (see the module docstring)."""
     from experiments.runner import run_scene
-    from experiments.scene_bridge import load_scene
+    from experiments.scene import load_scene
 
     tmp = Path(tempfile.mkdtemp(prefix="frame_cost-"))
 

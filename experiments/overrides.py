@@ -173,3 +173,19 @@ def check_finite(tree: Any, file: str | None, prefix: str = "") -> None:
     if where is not None:
         full = f"{prefix}.{where}" if prefix else where
         raise ConfigError("must be a finite number (NaN and infinity are not allowed)", where=full, file=file)
+
+
+# ---------------------------------------------------------------------- profiles (scenes and experiments)
+def choose_profile(profiles: Any, name: str, *, where: str, file: str | None) -> Mapping:
+    """The partial config `profiles[name]` (a mapping), or a ConfigError at `where` naming those there are."""
+    if not isinstance(profiles, Mapping) or name not in profiles:
+        have = ", ".join(sorted(map(str, profiles))) if isinstance(profiles, Mapping) else ""
+        raise ConfigError(f"unknown profile {name!r}; available: {have or 'none'}", where=where, file=file)
+    return profiles[name]
+
+
+def at_profile(err: ConfigError, profile_tree: Mapping, profile: str) -> ConfigError:
+    """An error at a key that the profile set is reported at the profile's path (profiles.<name>.<key>)."""
+    if err.where and has_path(profile_tree, err.where):
+        return ConfigError(err.message, where=f"profiles.{profile}.{err.where}", file=err.file)
+    return err

@@ -41,8 +41,8 @@ def machine_memory() -> int:
 
 
 def _particles(spec: Any) -> tuple[dict[str, float], dict[str, float]]:
-    """Estimated particles per object and per emitter."""
-    from .scene.build import emitter_rates, placed
+    """Estimated particles per object and per emitter (`spec`: a prepared scene, whose shapes are placed)."""
+    from .scene.emission import emitter_rates
 
     dim, dx = spec.dim, spec.dx
     objs = {}
@@ -50,7 +50,7 @@ def _particles(spec: Any) -> tuple[dict[str, float], dict[str, float]]:
         if o.sampling.count is not None:
             objs[name] = float(o.sampling.count)
         else:
-            objs[name] = placed(spec, name).measure / dx**dim * float(o.sampling.ppc)
+            objs[name] = spec.placed(name).measure / dx**dim * float(o.sampling.ppc)
     emits = {}
     for name, e in spec.emitters.items():
         _, rate = emitter_rates(e, dim, dx)

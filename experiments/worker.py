@@ -85,7 +85,7 @@ def _run_locked(pdir: Path) -> dict:
         stepping[0] += frame.stats.wall
 
     try:
-        from .scene_bridge import load_scene
+        from .scene import load_scene
 
         spec = load_scene(cfg["scene"], file=cfg.get("scene_file"))
         outcome = run_scene(spec, pdir, record=cfg.get("record"), threads=threads, arch=arch,
@@ -192,7 +192,7 @@ def _warm_up() -> None:
     """Import what every point needs before the first one arrives (the runtime starts with that point)."""
     import engine  # noqa: F401
 
-    from . import metrics, scene_bridge  # noqa: F401
+    from . import metrics  # noqa: F401
     from .scene import load_scene  # noqa: F401
 
 

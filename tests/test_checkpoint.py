@@ -12,7 +12,7 @@ from sweep_helpers import SCENE
 
 from experiments import checkpoint
 from experiments.runner import run_scene
-from experiments.scene_bridge import load_scene
+from experiments.scene import load_scene
 from experiments.storage import open_run_file
 
 RECORD = {"fields": ["position", "velocity"], "every": 2}

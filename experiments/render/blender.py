@@ -22,12 +22,11 @@ import numpy as np
 from ..errors import ConfigError
 from ..surface import mesh as surface_mesh
 from .outputs import VideoWriter
-from .source import MATERIAL_KIND, FrameSource, from_run
+from .source import FrameSource, from_run
 
 INSTALL_HINT = ("`--blender` needs Blender's Python module `bpy` (Python 3.11 only, about 370 MB, pins "
                 "numpy < 2): pip install -e '.[render]', best in a venv of its own; PLY/OBJ surfaces "
                 "(`--surface`) never need it")
-WATER = MATERIAL_KIND["water"]
 
 
 @dataclass
@@ -208,10 +207,13 @@ def render_with_blender(run_path: str | os.PathLike, out_dir: str | os.PathLike,
     src = from_run(run_path)
     result = BlenderRendered()
     try:
+        from engine import Kind  # run.nc's `material` codes are the engine's kinds
+
         _stage(bpy, src, opts)
+        water = int(Kind.WATER)
         kinds = [int(np.bincount(src.material[src.object == k], minlength=5).argmax()) if (src.object == k).any()
-                 else WATER for k in range(len(src.names))]
-        materials = [_material(bpy, n, src.colors[k], kinds[k] == WATER) for k, n in enumerate(src.names)]
+                 else water for k in range(len(src.names))]
+        materials = [_material(bpy, n, src.colors[k], kinds[k] == water) for k, n in enumerate(src.names)]
         picks = list(range(0, src.n_frames, max(1, opts.every)))
         for j, i in enumerate(picks):
             made = _draw_snapshot(bpy, src, i, materials)

@@ -14,8 +14,6 @@ from pathlib import Path
 import numpy as np
 from matplotlib import colors as mcolors
 
-MATERIAL_KIND = {"water": 0, "elastic": 1, "neo_hookean": 2, "snow": 3, "sand": 4}
-
 
 def rgb(c) -> tuple[float, float, float]:
     """An 0xRRGGBB int or any matplotlib colour string as RGB in 0..1."""

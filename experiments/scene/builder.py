@@ -14,7 +14,7 @@ import copy
 from typing import Any
 
 from .load import load_scene
-from .schema import SceneSpec
+from .prepared import PreparedScene
 
 
 def _plain(value: Any) -> Any:
@@ -56,8 +56,8 @@ class Scene:
     def to_dict(self) -> dict:
         return copy.deepcopy(self.data)
 
-    def spec(self, **kwargs: Any) -> SceneSpec:
-        """Validate (ConfigError on bad input); kwargs go to `load_scene` (profile, sets)."""
+    def spec(self, **kwargs: Any) -> PreparedScene:
+        """Validate and prepare (ConfigError on bad input); kwargs go to `load_scene` (profile, sets)."""
         return load_scene(self.to_dict(), **kwargs)
 
     def build(self, **kwargs: Any):

@@ -1,16 +1,19 @@
-"""Whole-scene checks: dimensions agree, bodies and nozzles lie inside the domain, every body has
-particles. Impossible scenes raise one `ConfigErrors`; doubtful ones (overlaps, under one particle per
-cell, a jet much denser or thinner than its material) only warn."""
+"""Whole-scene checks on the data alone (no shape is built, no particle sampled): dimensions agree,
+names are unique, nozzles lie inside the domain. Impossible scenes raise one `ConfigErrors`; a jet much
+denser or thinner than its material only warns. The checks that need placed shapes and sampled particles
+are in `experiments.scene.sampled_checks`, run when a scene is prepared."""
 
 from __future__ import annotations
 
 import warnings
+from typing import Any
 
 import numpy as np
 
 from experiments.errors import ConfigError, ConfigErrors
 
-from .schema import SIDES, SceneSpec
+from .emission import emitter_rates, nozzle_area
+from .names import NAME, SIDES
 
 TOL = 1e-9
 
@@ -21,11 +24,11 @@ class SceneWarning(UserWarning):
 MIN_PPC = 0.9  # warn below about one particle per cell
 
 
-def _box(size) -> str:
+def box_text(size) -> str:
     return " x ".join(f"[0, {s:g}]" for s in size)
 
 
-def _fmt(v) -> str:
+def vector_text(v) -> str:
     return "[" + ", ".join(f"{x:.4g}" for x in np.atleast_1d(v)) + "]"
 
 
@@ -36,7 +39,8 @@ class Problems(list):
         self.append(ConfigError(message, where=where))
 
 
-def check_scene(spec: SceneSpec) -> None:
+def check_scene(spec: Any) -> None:
+    """Every data check of a validated `SceneSpec`; fills in resolved defaults (velocity, 3D rotations)."""
     err = errors = Problems()
     dim = spec.dim
 
@@ -58,34 +62,15 @@ def check_scene(spec: SceneSpec) -> None:
             err(f"emitters.{name}", "an object of the same name exists; names must be unique")
     if not spec.objects and not spec.emitters:
         err("objects", "a scene needs at least one object or emitter")
-    if not errors:
-        _check_memory(spec, err)
-        if errors:
-            raise ConfigErrors(errors)
     for name in spec.objects:
         _check_object(spec, name, err)
     for name in spec.emitters:
         _check_emitter(spec, name, err)
     if errors:
         raise ConfigErrors(errors)
-    _warn_overlaps(spec)
-
-
-def _check_memory(spec: SceneSpec, err) -> None:
-    """Particles and grid against the machine's memory, estimated before any particle is sampled."""
-    from experiments.resources import check_memory
-
-    try:
-        check_memory(spec)
-    except ConfigError as e:
-        err(e.where, e.message)
-    except (ValueError, TypeError, IndexError):  # a malformed body: its own check below names it
-        pass
 
 
 def _name_ok(name: str) -> bool:
-    from .schema import NAME
-
     return bool(NAME.match(name))
 
 
@@ -93,9 +78,7 @@ def _vec_ok(v, dim: int) -> bool:
     return isinstance(v, list) and len(v) == dim
 
 
-def _check_object(spec: SceneSpec, name: str, err) -> None:
-    from .build import placed
-
+def _check_object(spec: Any, name: str, err) -> None:
     o, dim, where = spec.objects[name], spec.dim, f"objects.{name}"
     before = len(err)
     if not _vec_ok(o.position, dim):
@@ -122,35 +105,9 @@ def _check_object(spec: SceneSpec, name: str, err) -> None:
         o.rotation = [0.0, 0.0, 0.0]
     if dim == 3 and not isinstance(o.angular_velocity, list):
         o.angular_velocity = [0.0, 0.0, 0.0]
-    try:
-        shape = placed(spec, name)
-    except ValueError as e:
-        err(f"{where}.shape", str(e))
-        return
-    lo, hi = shape.bounds()
-    size = np.asarray(spec.domain.size)
-    if np.any(lo < -TOL) or np.any(hi > size + TOL):
-        err(f"{where}.position", f"object extends outside the domain {_box(size)}: its bounding box is "
-                                 f"{_fmt(lo)} .. {_fmt(hi)} m")
-        return
-    n = len(spec.positions(name))
-    if n == 0:
-        err(f"{where}.sampling", f"object has no particles: the shape ({shape.measure:.3g} m^{dim}) is too small "
-                                 f"for the particle spacing; raise sampling.ppc or the grid resolution")
-        return
-    if o.velocity_field is not None:
-        for key, message in o.velocity_field.problems(dim, spec.positions(name)):
-            err(".".join(filter(None, (f"{where}.velocity_field", key))), message)
-    per_cell = n * spec.dx**dim / shape.measure
-    if per_cell < MIN_PPC:
-        warnings.warn(f"{where}: only {per_cell:.2g} particles per cell ({n} particles in "
-                      f"{shape.measure / spec.dx**dim:.3g} cells): fewer than about one particle per cell, "
-                      "the body may break apart numerically", SceneWarning, stacklevel=4)
 
 
-def _check_emitter(spec: SceneSpec, name: str, err) -> None:
-    from .build import emitter_rates, nozzle_area
-
+def _check_emitter(spec: Any, name: str, err) -> None:
     e, dim, where = spec.emitters[name], spec.dim, f"emitters.{name}"
     bad = False
     if not _vec_ok(e.position, dim):
@@ -167,8 +124,8 @@ def _check_emitter(spec: SceneSpec, name: str, err) -> None:
     across = _across(d) * 0.5 * e.width
     ends = np.vstack([p, p + across, p - across])
     if np.any(ends < -TOL) or np.any(ends > size + TOL):
-        err(f"{where}.position", f"emitter outside the domain {_box(size)}: its nozzle spans "
-                                 f"{_fmt(ends.min(axis=0))} .. {_fmt(ends.max(axis=0))} m")
+        err(f"{where}.position", f"emitter outside the domain {box_text(size)}: its nozzle spans "
+                                 f"{vector_text(ends.min(axis=0))} .. {vector_text(ends.max(axis=0))} m")
         return
     pv, rate = emitter_rates(e, dim, spec.dx)
     ratio = rate * pv / (e.speed * nozzle_area(e, dim))
@@ -186,19 +143,3 @@ def _across(d: np.ndarray) -> np.ndarray:
     a = np.cross(d, helper)
     a /= np.linalg.norm(a)
     return np.vstack([a, np.cross(d, a)])
-
-
-def _warn_overlaps(spec: SceneSpec) -> None:
-    from .build import placed
-
-    names = list(spec.objects)
-    for i, a in enumerate(names):
-        for b in names[i + 1:]:
-            sa, sb = placed(spec, a), placed(spec, b)
-            (la, ha), (lb, hb) = sa.bounds(), sb.bounds()
-            if np.any(ha < lb) or np.any(hb < la):
-                continue
-            inside = int(sb.contains(spec.positions(a)).sum())
-            if inside:
-                warnings.warn(f"objects {a!r} and {b!r} overlap: {inside} particles of {a!r} lie inside {b!r}",
-                              SceneWarning, stacklevel=4)

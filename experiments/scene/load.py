@@ -1,4 +1,5 @@
-"""Read a scene (YAML file or dict), apply a profile and `--set` overrides, validate into a SceneSpec."""
+"""Read a scene (YAML file or dict), apply a profile and `--set` overrides, validate into a SceneSpec
+(`load_spec`: plain data) and prepare it (`load_scene`: shapes placed, particles sampled, every check run)."""
 
 from __future__ import annotations
 
@@ -11,12 +12,13 @@ from typing import Any
 import yaml
 from pydantic import BaseModel, ValidationError
 
-from experiments.errors import ConfigError, ConfigErrors
-from experiments.overrides import apply_sets, check_finite, deep_merge, has_path
+from experiments.errors import ConfigError
+from experiments.overrides import apply_sets, at_profile, check_finite, choose_profile, deep_merge
+from experiments.validation import Dialect, as_one, config_errors
 
 from . import materials, schema, shape_specs, velocity_fields
+from .prepared import PreparedScene, prepare
 from .schema import SceneSpec
-from .validation import config_errors
 
 
 class _Loader(yaml.SafeLoader):
@@ -65,20 +67,35 @@ def _vocabulary() -> set[str]:
     return words | {"profiles"}
 
 
-def at_profile(err: ConfigError, profile_tree: Mapping, profile: str) -> ConfigError:
-    """An error at a key that the profile set is reported at the profile's path (profiles.<name>.<key>)."""
-    if err.where and has_path(profile_tree, err.where):
-        return ConfigError(err.message, where=f"profiles.{profile}.{err.where}", file=err.file)
-    return err
-
-
-def load_scene(source: str | Path | Mapping, *, profile: str | None = None, sets: Mapping[str, Any] | None = None,
-               file: str | None = None) -> SceneSpec:
+def load_spec(source: str | Path | Mapping, *, profile: str | None = None, sets: Mapping[str, Any] | None = None,
+              file: str | None = None) -> SceneSpec:
     """Validate a scene file or dict; `profile` merges ``profiles[profile]``, `sets` {dotted path: value} last.
+    Nothing is sampled: the checks that need particles run in `load_scene` (or `prepare`).
 
     Raises ConfigError (ConfigErrors for several problems) naming each key path and the file.
     Relative asset paths are read from the file's folder (the current folder for a dict without `file`).
     """
+    spec, _ = _validate(source, profile, sets, file)
+    return spec
+
+
+def load_scene(source: str | Path | Mapping, *, profile: str | None = None, sets: Mapping[str, Any] | None = None,
+               file: str | None = None) -> PreparedScene:
+    """`load_spec`, then prepare the scene: place its shapes, sample its particles and run the checks that
+    need them, with the same ConfigErrors (key path, profile path, file)."""
+    spec, chosen = _validate(source, profile, sets, file)
+    try:
+        return prepare(spec)
+    except ConfigError as exc:
+        errors = [ConfigError(e.message, where=e.where, file=spec.file) for e in getattr(exc, "errors", [exc])]
+        if profile:
+            errors = [at_profile(e, chosen, profile) for e in errors]
+        raise as_one(errors) from None
+
+
+def _validate(source: str | Path | Mapping, profile: str | None, sets: Mapping[str, Any] | None,
+              file: str | None) -> tuple[SceneSpec, Mapping]:
+    """(the validated spec, the profile's partial scene)."""
     if isinstance(source, Mapping):
         data = copy.deepcopy(dict(source))
     else:
@@ -91,12 +108,11 @@ def load_scene(source: str | Path | Mapping, *, profile: str | None = None, sets
     profiles = data.pop("profiles", None) or {}
     if not isinstance(profiles, Mapping) or not all(isinstance(v, Mapping) for v in profiles.values()):
         raise ConfigError("must map profile names to partial scenes", where="profiles", file=file)
+    chosen: Mapping = {}
     if profile:
-        if profile not in profiles:
-            have = ", ".join(sorted(profiles)) or "none"
-            raise ConfigError(f"unknown profile {profile!r}; available: {have}", where="profiles", file=file)
-        check_finite(profiles[profile], file, f"profiles.{profile}")
-        data = deep_merge(data, profiles[profile])
+        chosen = choose_profile(profiles, profile, where="profiles", file=file)
+        check_finite(chosen, file, f"profiles.{profile}")
+        data = deep_merge(data, chosen)
     if sets:
         try:
             data = apply_sets(data, dict(sets))
@@ -106,9 +122,9 @@ def load_scene(source: str | Path | Mapping, *, profile: str | None = None, sets
     try:
         spec = SceneSpec.model_validate(data, context={"base_dir": str(base_dir)})
     except ValidationError as exc:
-        errors = config_errors(exc, data, file, _vocabulary())
+        errors = config_errors(exc, data, file, Dialect(_vocabulary()))
         if profile:
-            errors = [at_profile(e, profiles[profile], profile) for e in errors]
-        raise (errors[0] if len(errors) == 1 else ConfigErrors(errors)) from None
+            errors = [at_profile(e, chosen, profile) for e in errors]
+        raise as_one(errors) from None
     spec._file, spec._profile = file, profile
-    return spec
+    return spec, chosen

@@ -1,29 +1,27 @@
-"""The scene schema: pydantic models, extra keys forbidden, SI units throughout.
+"""The scene schema: pydantic models, extra keys forbidden, SI units throughout. A `SceneSpec` is plain
+data: validating it builds no shape and samples no particle (`experiments.scene.prepared` does).
 
 Top-level keys: name, description, domain, gravity, walls, time, numerics, objects, emitters
-(`profiles` are merged and removed by `load_scene` before validation). Checks that need the whole scene
-(dimensions, objects inside the domain, particle counts) run in `SceneSpec`'s final validator.
+(`profiles` are merged and removed by `load_scene` before validation). The data checks that need the
+whole scene (dimensions, unique names, nozzles inside the domain) run in `SceneSpec`'s final validator.
 """
 
 from __future__ import annotations
 
-import re
 from typing import Annotated, Any, Literal
 
-import numpy as np
 from matplotlib import colors as mcolors
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationInfo, field_validator, model_validator
 
+from .checks import check_scene
 from .materials import MaterialSpec
+from .names import NAME, PALETTE
 from .shape_specs import ShapeSpec
 from .velocity_fields import VelocityFieldSpec
 
 Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
 Vector = list[float]
-SIDES = ("left", "right", "bottom", "top", "back", "front")
-PALETTE = ("#ff8800", "#3399ff", "#66cc33", "#ee3366", "#ffdd33", "#aa66ff", "#33ddcc", "#ff66cc")
-NAME = re.compile(r"^[A-Za-z0-9_\-]+$")
 
 
 class Strict(BaseModel):
@@ -200,7 +198,7 @@ class EmitterSpec(Strict):
 
 
 class SceneSpec(Strict):
-    """A validated scene. Build it with `load_scene`; `.build()` gives an `engine.Simulation`."""
+    """A validated scene (plain data). `load_scene` validates and prepares it; `prepare(spec)` samples it."""
 
     name: str
     description: str = ""
@@ -214,8 +212,6 @@ class SceneSpec(Strict):
 
     _file: str | None = PrivateAttr(default=None)
     _profile: str | None = PrivateAttr(default=None)
-    _placed: dict = PrivateAttr(default_factory=dict)
-    _positions: dict = PrivateAttr(default_factory=dict)
 
     @field_validator("name")
     @classmethod
@@ -226,8 +222,6 @@ class SceneSpec(Strict):
 
     @model_validator(mode="after")
     def _whole_scene(self, info: ValidationInfo):
-        from .checks import check_scene
-
         if self.gravity is None:
             self.gravity = [0.0, -9.81, 0.0][: self.domain.dim]
         palette = iter(PALETTE * 8)
@@ -274,24 +268,3 @@ class SceneSpec(Strict):
     def to_dict(self) -> dict:
         """The fully resolved scene (defaults filled in, profiles applied and removed), JSON-able."""
         return self.model_dump(mode="json")
-
-    # ------------------------------------------------------------------ particles and simulation
-    def positions(self, name: str) -> np.ndarray:
-        """Sampled positions (N, dim) of object `name` (cached; deterministic)."""
-        from .build import object_positions
-
-        if name not in self._positions:
-            self._positions[name] = object_positions(self, name)
-        return self._positions[name]
-
-    def sample(self) -> list:
-        """One `engine.ParticleSet` per object, in order (initial state, for previews)."""
-        from .build import particle_sets
-
-        return particle_sets(self)
-
-    def build(self, *, arch: str = "cpu", threads: int | None = None):
-        """An `engine.Simulation` of this scene (Taichi starts here, not before)."""
-        from .build import build_simulation
-
-        return build_simulation(self, arch=arch, threads=threads)
