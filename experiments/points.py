@@ -1,11 +1,13 @@
 """Point directories `DIR/points/<hash>/`: their files, the content hash and the DONE marker.
 
-A point directory holds `config.json` (what to run), then, written by the worker, `run.nc`,
-`metrics.json`, `provenance.json`, `error.txt` (failures only), `log.txt` (worker output) and last
-`DONE` (JSON with the status and the size, modification time and sha256 of each file above), moved
-into place with os.replace. A directory without a readable `DONE`, or whose files no longer match it
-(`damage`), is unfinished: it is cleaned and redone. A killed point keeps its `checkpoint.npz` and
-`run.nc` through the cleaning, so that the redo continues from the checkpoint.
+A point directory holds `config.json` (what to run, and `code`: the code digest it is run with), then,
+written by the worker, `run.nc`, `metrics.json`, `provenance.json`, `error.txt` (failures only),
+`log.txt` (worker output) and last `DONE` (JSON with the status and the size, modification time and
+sha256 of each file above), moved into place with os.replace. A directory without a readable `DONE`,
+or whose files no longer match it (`damage`), is unfinished: it is cleaned and redone. A killed point
+keeps its `checkpoint.npz` and `run.nc` through the cleaning, so that the redo continues from the
+checkpoint (when the same code runs it). A finished point whose `code` is not this checkout's digest
+is `stale`.
 """
 
 from __future__ import annotations
@@ -130,10 +132,27 @@ def clean_outputs(pdir: str | os.PathLike) -> None:
 
 
 def _same_point(pdir: Path, config: dict) -> bool:
+    """The directory's config.json is the same point run by the same code (a checkpoint may continue it)."""
     try:
-        return read_json(pdir / CONFIG).get("key") == config.get("key")
+        stored = read_json(pdir / CONFIG)
+        return stored.get("key") == config.get("key") and stored.get("code") == config.get("code")
     except (OSError, ValueError, AttributeError):
         return False
+
+
+def stored_code(pdir: str | os.PathLike) -> str | None:
+    """The code digest (experiments.code_digest) the point was run with: `code` in its config.json
+    (None for points run before digests were recorded, or an unreadable config)."""
+    try:
+        code = read_json(Path(pdir) / CONFIG).get("code")
+    except (OSError, ValueError, AttributeError):
+        return None
+    return code if isinstance(code, str) else None
+
+
+def stale(pdir: str | os.PathLike, code: str) -> bool:
+    """Whether a point directory holds a result of other code than `code` (or of unknown code)."""
+    return stored_code(pdir) != code
 
 
 def reset(pdir: str | os.PathLike) -> None:

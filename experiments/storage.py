@@ -47,6 +47,7 @@ PARTICLE_FIELDS: dict[str, tuple[str, str, str]] = {
     "position": ("x", "m", "particle position"),
     "velocity": ("v", "m/s", "particle velocity"),
 }
+LAYOUT_VERSION = 1  # of run.nc's variables and their meaning: bump on a change (part of experiments.code_digest)
 H5_NAMES = {"object": "_nc4_non_coord_object"}  # variable -> HDF5 dataset, where h5netcdf renames it
 MATERIAL_CODES = "0 water, 1 elastic corotated, 2 elastic neo-Hookean, 3 snow, 4 sand"
 

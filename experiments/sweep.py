@@ -3,8 +3,9 @@
     code = run_sweep(load_plan("exp.yaml"), "results/exp", jobs=2)
 
 Complete points (a readable DONE marker) are skipped, so a sweep killed at any moment resumes where it
-stopped: an unfinished point directory is removed and its point redone. One `sweep run` per DIR at a
-time (DIR/.sweep.lock).
+stopped: an unfinished point directory is removed and its point redone. A complete point run by other
+code (its code digest, experiments.code_digest, differs from this checkout's) is stale: it is redone,
+or kept with `keep_stale`. One `sweep run` per DIR at a time (DIR/.sweep.lock).
 """
 
 from __future__ import annotations
@@ -19,12 +20,14 @@ from rich.console import Console
 from rich.markup import escape
 
 from . import points
+from .code_digest import code_digest
 from .config import Plan, select
 from .cost import compile_key, estimate
 from .errors import ConfigError
 from .executors import Job, cpu_count, make_executor
 from .progress import SweepClock, SweepProgress, final_table, make_console
 from .provenance import now
+from .status import RETRIED
 from .storage import write_json_atomic
 from .summary import BAD, SWEEP_FILE, final_status, load_meta, table, write_summary
 from .warm import DEFAULT_MAX_MEMORY, DEFAULT_MAX_POINTS
@@ -44,14 +47,37 @@ def _lock(out: Path):
 
 def _finished(pdir: Path, retry_failed: bool) -> bool:
     done = points.read_done(pdir)
-    return done is not None and not (retry_failed and done.get("status") in ("failed", "diverged"))
+    return done is not None and not (retry_failed and done.get("status") in RETRIED)
+
+
+def _split_stale(selected: list, out: Path, retry_failed: bool, code: str) -> tuple[list, list, list]:
+    """(points to run, finished points, finished points that other code ran)."""
+    todo, finished, stale = [], [], []
+    for p in selected:
+        pdir = points.point_dir(out, p.key)
+        if not _finished(pdir, retry_failed):
+            todo.append(p)
+        elif points.stale(pdir, code):
+            stale.append(p)
+        else:
+            finished.append(p)
+    return todo, finished, stale
+
+
+def _say_stale(stale: list, out: Path, code: str, keep: bool, console: Console) -> None:
+    for p in stale:
+        was = points.stored_code(points.point_dir(out, p.key)) or "unknown code"
+        what = "kept (--keep-stale)" if keep else "rerunning it (--keep-stale keeps it)"
+        console.print(f"[yellow]stale[/] point {p.key} ({escape(p.label)}): run by other code ({was}, now {code}); "
+                      f"{what}", highlight=False, soft_wrap=True)
 
 
 def point_config(plan: Plan, p: Any, threads: int | None, arch: str = "cpu") -> dict:
-    """What a point worker needs (config.json): the resolved scene, record, metrics, threads."""
-    return {"key": p.key, "experiment": plan.name, "point": p.values, "label": p.label, "scene": p.scene,
-            "scene_file": plan.scene_file, "record": plan.record, "metrics": plan.metric_specs, "arch": arch,
-            "threads": threads, "checkpoint": plan.experiment.checkpoint.model_dump()}
+    """What a point worker needs (config.json): the resolved scene, record, metrics, threads, and the code
+    digest of the code that runs it."""
+    return {"key": p.key, "code": code_digest(), "experiment": plan.name, "point": p.values, "label": p.label,
+            "scene": p.scene, "scene_file": plan.scene_file, "record": plan.record, "metrics": plan.metric_specs,
+            "arch": arch, "threads": threads, "checkpoint": plan.experiment.checkpoint.model_dump()}
 
 
 def default_jobs(n_points: int, cpus: int | None = None) -> int:
@@ -65,10 +91,11 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int | None = None, ex
               address: str | None = None, only: Mapping[str, Any] | None = None, retry_failed: bool = False,
               console: Console | None = None, threads: int | None = None, isolation: str = "warm",
               timeout: float | None = None, max_points: int = DEFAULT_MAX_POINTS,
-              max_memory: int = DEFAULT_MAX_MEMORY, plot: bool = True) -> int:
+              max_memory: int = DEFAULT_MAX_MEMORY, plot: bool = True, keep_stale: bool = False) -> int:
     """Run the plan's unfinished points into `out`; 0 if every selected point ended ok (or diverged as
     expected), else 1. `jobs` (default: one per core, at most one per point) points run at once with
-    `threads` Taichi threads each (default: cores // jobs); see experiments.executors for the rest."""
+    `threads` Taichi threads each (default: cores // jobs); see experiments.executors for the rest. Points
+    finished by other code (stale) are run again unless `keep_stale`."""
     console = console or make_console()
     for name, value in (("--jobs", jobs), ("--threads", threads), ("--max-points", max_points)):
         if value is not None and value < 1:
@@ -80,9 +107,14 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int | None = None, ex
     out.mkdir(parents=True, exist_ok=True)
     lock = _lock(out)
     try:
-        meta = {**plan.to_dict(), "updated": now()}
+        code = code_digest()
+        meta = {**plan.to_dict(), "code": code, "updated": now()}
         write_json_atomic(out / SWEEP_FILE, meta)
-        todo_points = [p for p in selected if not _finished(points.point_dir(out, p.key), retry_failed)]
+        todo_points, _, stale = _split_stale(selected, out, retry_failed, code)
+        _say_stale(stale, out, code, keep_stale, console)
+        if not keep_stale:
+            rerun = {p.key for p in [*todo_points, *stale]}
+            todo_points = [p for p in selected if p.key in rerun]
         skipped = len(selected) - len(todo_points)
         chosen = "" if jobs else " (default: one per core)"
         jobs = jobs or default_jobs(len(todo_points))

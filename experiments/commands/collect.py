@@ -27,11 +27,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from ..progress import make_console
+    from ..status import DAMAGED
     from ..summary import dataset, load_meta, table, write_dataset, write_summary
-    from .status import damaged_points, report_damaged
+    from .status import damaged_points, report
 
     meta = load_meta(args.dir)
-    report_damaged(damaged_points(args.dir, meta), meta, make_console(stderr=True))
+    report(damaged_points(args.dir, meta), DAMAGED, meta, make_console(stderr=True))
     if args.recompute_metrics:
         from .. import points
         from ..runner import recompute_metrics

@@ -14,13 +14,15 @@ from pathlib import Path
 
 from experiments.errors import ConfigError
 
+COLORS = ["object", "material", "speed"]  # no stress: run.nc stores no particle stress (record.fields)
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("render", help="render a stored run: video, surfaces, Blender frames",
                               description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run_dir", metavar="RUN_DIR", help="folder holding run.nc (or the run.nc file itself)")
     p.add_argument("--out", help="output folder (default: RUN_DIR)")
-    p.add_argument("--color", default="object", choices=["object", "material", "speed", "stress"],
+    p.add_argument("--color", default="object", choices=COLORS,
                    help="particle colours of the video (default: each object's colour)")
     add_surface_options(p)
     p.add_argument("--blender", action="store_true",

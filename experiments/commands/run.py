@@ -37,6 +37,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--only", action="append", default=[], metavar="ALIAS=VALUE",
                    help="run only the points with this axis value; repeatable (all must match)")
     p.add_argument("--retry-failed", action="store_true", help="rerun points that failed or diverged")
+    p.add_argument("--keep-stale", action="store_true",
+                   help="keep finished points that other code ran (another code digest) instead of rerunning them")
     p.add_argument("--force", action="store_true",
                    help="run points estimated at more substeps than the limit (a stiffness that runs for hours)")
     p.add_argument("--no-plot", action="store_true", help="skip the figures (`sweep plot DIR` draws them later)")
@@ -64,4 +66,5 @@ def main(args: argparse.Namespace) -> int:
     return run_sweep(plan, out, jobs=args.jobs, executor=executor,
                      address=args.address, only=only, retry_failed=args.retry_failed, threads=args.threads,
                      isolation=args.isolation, timeout=args.timeout, max_points=args.max_points,
-                     max_memory=int(args.max_memory * 2**20), plot=not args.no_plot)
+                     max_memory=int(args.max_memory * 2**20), plot=not args.no_plot,
+                     keep_stale=args.keep_stale)

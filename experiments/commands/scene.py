@@ -14,7 +14,7 @@ import sys
 import warnings
 from pathlib import Path
 
-from experiments.commands.render import add_surface_options, write_surface_outputs
+from experiments.commands.render import COLORS, add_surface_options, write_surface_outputs
 from experiments.errors import ConfigError
 from experiments.overrides import parse_sets
 
@@ -29,7 +29,7 @@ def register(subparsers) -> None:
     p.add_argument("--profile", help="apply the named profile of the file (e.g. quick)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a key by dotted path, e.g. objects.block.material.E=2e5 (repeatable)")
-    p.add_argument("--color", default="object", choices=["object", "material", "speed", "stress"],
+    p.add_argument("--color", default="object", choices=COLORS,
                    help="particle colours (default: each object's colour)")
     p.add_argument("--ply", action="store_true", help="also write one binary PLY point cloud per snapshot")
     p.add_argument("--frames", action="store_true", help="also write one PNG per snapshot")
@@ -64,27 +64,10 @@ def output_dir(args, spec) -> Path:
     return DEFAULT_ROOT / (spec.name + (f"-{args.profile}" if args.profile else ""))
 
 
-def _run_scene():
-    try:
-        from experiments.runner import run_scene
-    except ImportError:  # the sweep layer's runner is missing: store with the scene layer's own writer
-        from experiments.scene._store import run_scene
-    return run_scene
-
-
-def _record(args) -> dict:
-    """Positions and velocities every `--every` frames, plus stress for `--color stress` if storage has it."""
-    fields = ["position", "velocity"]
-    if args.color == "stress":
-        from experiments import storage
-
-        if "stress" in getattr(storage, "PARTICLE_FIELDS", {}):
-            fields.append("stress")
-    return {"fields": fields, "every": args.every}
-
-
 def _simulate(spec, out: Path, args):
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from experiments.runner import run_scene
 
     n_frames = int(round(spec.duration * spec.fps))
     columns = [TextColumn("[bold]simulate[/] {task.description}"), BarColumn(), MofNCompleteColumn(),
@@ -92,7 +75,8 @@ def _simulate(spec, out: Path, args):
     with Progress(*columns, disable=args.quiet, transient=True) as bar:
         task = bar.add_task(spec.name, total=n_frames + 1, t=0.0)
         progress = lambda frame: bar.update(task, advance=1, t=frame.time)  # noqa: E731
-        return _run_scene()(spec, out, record=_record(args), threads=args.threads, progress=progress)
+        return run_scene(spec, out, record={"fields": ["position", "velocity"], "every": args.every},
+                         threads=args.threads, progress=progress)
 
 
 def run(args) -> int:
