@@ -50,18 +50,16 @@ def _finished(pdir: Path, retry_failed: bool) -> bool:
     return done is not None and not (retry_failed and done.get("status") in RETRIED)
 
 
-def _split_stale(selected: list, out: Path, retry_failed: bool, code: str) -> tuple[list, list, list]:
-    """(points to run, finished points, finished points that other code ran)."""
-    todo, finished, stale = [], [], []
+def _split_stale(selected: list, out: Path, retry_failed: bool, code: str) -> tuple[list, list]:
+    """(points to run, finished points that other code ran)."""
+    todo, stale = [], []
     for p in selected:
         pdir = points.point_dir(out, p.key)
         if not _finished(pdir, retry_failed):
             todo.append(p)
         elif points.stale(pdir, code):
             stale.append(p)
-        else:
-            finished.append(p)
-    return todo, finished, stale
+    return todo, stale
 
 
 def _say_stale(stale: list, out: Path, code: str, keep: bool, console: Console) -> None:
@@ -110,7 +108,7 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int | None = None, ex
         code = code_digest()
         meta = {**plan.to_dict(), "code": code, "updated": now()}
         write_json_atomic(out / SWEEP_FILE, meta)
-        todo_points, _, stale = _split_stale(selected, out, retry_failed, code)
+        todo_points, stale = _split_stale(selected, out, retry_failed, code)
         _say_stale(stale, out, code, keep_stale, console)
         if not keep_stale:
             rerun = {p.key for p in [*todo_points, *stale]}
