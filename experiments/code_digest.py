@@ -57,7 +57,7 @@ def source_folders() -> dict[str, Path]:
 
 @functools.cache
 def code_digest() -> str:
-    """The digest of this process's code (computed on first use: about 60 files, a few ms)."""
+    """The digest of this process's code (computed on first use: a few dozen files, a few ms)."""
     from .storage import LAYOUT_VERSION
 
     return digest_of(source_folders(), {"storage_layout": LAYOUT_VERSION})
