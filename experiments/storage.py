@@ -54,6 +54,7 @@ SCALAR_DIAGNOSTICS = (("kinetic_energy", "kinetic"), ("gravitational_energy", "g
                       ("total_mass", "mass"), ("max_speed", "max_speed"))
 OBJECT_DIAGNOSTICS = (("com", "object_com"), ("com_velocity", "object_velocity"), ("bbox_min", "object_bbox_min"),
                       ("bbox_max", "object_bbox_max"))
+LAYOUT_VERSION = 1  # of run.nc's variables and their meaning: bump on a change (part of experiments.code_digest)
 H5_NAMES = {"object": "_nc4_non_coord_object"}  # variable -> HDF5 dataset, where h5netcdf renames it
 MATERIAL_CODES = "0 water, 1 elastic corotated, 2 elastic neo-Hookean, 3 snow, 4 sand"
 

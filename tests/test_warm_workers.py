@@ -50,7 +50,8 @@ def three_runs(tmp_path_factory):
     outs = {}
     for name, values, extra in (("ab", [1.0e3, 3.0e3], ["--jobs", "1", "--threads", "2"]),
                                 ("ba", [3.0e3, 1.0e3], ["--jobs", "1", "--threads", "2"]),
-                                ("process", [1.0e3, 3.0e3], ["--jobs", "2", "--threads", "1", "--isolation", "process"])):
+                                ("process", [1.0e3, 3.0e3],
+                                 ["--jobs", "2", "--threads", "1", "--isolation", "process"])):
         f = write(tmp, experiment(values), name=f"{name}.yaml")
         r = sweep("run", f, "--out", name, *extra, cwd=tmp)
         assert r.returncode == 0, r.stderr
@@ -99,7 +100,14 @@ def _worker_pids(proc):
         kids = psutil.Process(proc.pid).children(recursive=True)
     except psutil.NoSuchProcess:
         return []
-    return [k.pid for k in kids if "experiments.worker" in " ".join(k.cmdline())]
+    pids = []
+    for k in kids:
+        try:  # a child may exit (or be a zombie not yet reaped) between listing and reading its command line
+            if "experiments.worker" in " ".join(k.cmdline()):
+                pids.append(k.pid)
+        except (psutil.NoSuchProcess, psutil.ZombieProcess, psutil.AccessDenied):
+            continue
+    return pids
 
 
 def test_sigkilled_worker_fails_only_its_point_and_a_rerun_completes_it(tmp_path):
