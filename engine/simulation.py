@@ -16,7 +16,7 @@ import numpy as np
 
 from . import runtime
 from .errors import SimulationDiverged
-from .materials import Kind
+from .materials import AUX_STATES, Kind
 from .particles import Emitter, ParticleSet
 from .settings import WALL_TYPES, Domain, Numerics, TimeStepping, Walls
 from .solver import CI, DI, FRAME_BLOCK, SLAB_WIDTH, Sizes, Structure, get_solver, slab_budget
@@ -155,10 +155,12 @@ class Simulation:
                 pv = pv / o.J
             vols[sl], ms[sl] = pv, pv * o.material.density
             objs[sl], kinds[sl] = o_id, int(o.material.kind)
-            params[o_id] = o.material.row()
+            row = o.material.row()  # each material's own columns; the rest of the table row unused
+            params[o_id, :len(row)] = row
             i += o.n
         for k, e in enumerate(self.emitters):
-            params[len(self.objects) + k] = e.material.row()
+            row = e.material.row()
+            params[len(self.objects) + k, :len(row)] = row
         s.reset()
         s.obj_param.from_numpy(params.astype(fdt))
         s.load(xs, vs, ms, vols, objs, kinds, js, n0)
@@ -409,7 +411,8 @@ class Simulation:
     def particles(self, names: Sequence[str] = ("x", "v")) -> dict[str, np.ndarray]:
         """Particle arrays over the whole pool (capacity rows); rows of unborn particles are NaN.
 
-        Names: x (m), v (m/s), C (1/s), F, J, Jp, stress (von Mises Cauchy stress, Pa)."""
+        Names: x (m), v (m/s), C (1/s), F, J, the materials' hardening variables (Jp, ...), stress (von Mises
+        Cauchy stress, Pa)."""
         s, n = self.solver, self.n_active
         out = {}
         for name in names:
@@ -419,7 +422,9 @@ class Simulation:
                 a[n:] = np.nan
                 out[name] = a
                 continue
-            f = getattr(s, {"x": "x", "v": "v", "F": "F", "C": "C", "J": "J", "Jp": "Jp"}[name])
+            if name not in ("x", "v", "F", "C", "J", *AUX_STATES):
+                raise KeyError(name)
+            f = getattr(s, name)
             if f is None:
                 continue
             a = f.to_numpy()[:self.capacity].astype(np.float64)
@@ -441,7 +446,7 @@ class Simulation:
     # ------------------------------------------------------------------ checkpoint state
     # Everything that changes while stepping, so that restore(state()) on a Simulation built from the same
     # scene continues bit for bit: particle fields, the scatter binning, the host-side stepping state.
-    _STATE_FIELDS = ("x", "v", "C", "F", "J", "Jp", "plastic_work", "mass", "vol", "obj", "kind", "birth",
+    _STATE_FIELDS = ("x", "v", "C", "F", "J", *AUX_STATES, "plastic_work", "mass", "vol", "obj", "kind", "birth",
                      "order", "slab_start", "n_active", "n_binned")
     _STATE_SCALARS = ("t", "step_count", "_injected", "_last_dt", "_travel", "_n_binned", "_n_active",
                       "_energy_scale")

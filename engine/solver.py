@@ -13,8 +13,7 @@ from dataclasses import dataclass
 
 import taichi as ti
 
-from .constitutive import make_updates
-from .materials import COL, N_PARAMS, Kind
+from .materials import AUX_STATES, KINDS, N_PARAMS
 
 # Layout of the scalar diagnostics vector.
 DIAG = ("kinetic", "gravitational", "elastic", "plastic", "mass", "max_speed",
@@ -49,24 +48,34 @@ class Structure:
         return 3 if self.kernel == "quadratic" else 4
 
     @property
+    def specs(self):
+        """The registered KindSpec of each material kind present."""
+        return tuple(KINDS[k] for k in self.kinds)
+
+    @property
     def has_F(self) -> bool:
-        return any(k != Kind.WATER for k in self.kinds)
+        return any(s.uses_F for s in self.specs)
 
     @property
     def has_J(self) -> bool:
-        return Kind.WATER in self.kinds
+        return any(s.uses_J for s in self.specs)
+
+    @property
+    def aux_states(self) -> tuple[str, ...]:
+        """Per-particle hardening variables the kinds present declare (e.g. Jp, eps_p)."""
+        return tuple(a for a in AUX_STATES if any(s.aux == a for s in self.specs))
 
     @property
     def has_Jp(self) -> bool:
-        return Kind.SNOW in self.kinds
+        return "Jp" in self.aux_states
 
     @property
     def plastic(self) -> bool:
-        return any(Kind(k).plastic for k in self.kinds)
+        return any(s.plastic for s in self.specs)
 
     @property
     def uses_svd(self) -> bool:
-        return any(Kind(k).needs_svd for k in self.kinds)
+        return any(s.needs_svd for s in self.specs)
 
 
 @dataclass(frozen=True)
@@ -115,7 +124,8 @@ class Solver:
         self.C = ti.Matrix.field(dim, dim, float, cap)
         self.F = ti.Matrix.field(dim, dim, float, cap) if st.has_F else None
         self.J = ti.field(float, cap) if st.has_J else None
-        self.Jp = ti.field(float, cap) if st.has_Jp else None
+        for name in AUX_STATES:  # hardening variables (Jp, eps_p, ...): fields only for the kinds present
+            setattr(self, name, ti.field(float, cap) if name in st.aux_states else None)
         self.plastic_work = ti.field(float, cap) if st.plastic else None
         self.mass = ti.field(float, cap)
         self.vol = ti.field(float, cap)
@@ -163,13 +173,18 @@ class Solver:
     def _build(self) -> None:  # noqa: C901 - one place that assembles the kernels
         st = self.st
         dim, S = st.dim, st.stencil
-        kinds = tuple(Kind(k) for k in st.kinds)
-        single = len(kinds) == 1
+        specs = st.specs  # registered material kinds present, each a statically compiled branch
+        single = len(specs) == 1
         quadratic = st.kernel == "quadratic"
         apic, flip = st.transfer == "apic", st.transfer == "flip"
         D_inv_factor = 4.0 if quadratic else 3.0
-        upd = make_updates(dim, viscous=st.viscous)
-        x, v, C, F, J, Jp, pw = self.x, self.v, self.C, self.F, self.J, self.Jp, self.plastic_work
+        fns = [s.funcs(dim, st.viscous) for s in specs]  # each kind's Taichi functions
+        updates, energies, wave_speeds2 = ([getattr(f, n) for f in fns] for n in ("update", "energy", "wave_speed2"))
+        auxf = [getattr(self, s.aux) if s.aux else None for s in specs]  # each kind's hardening field
+        has_aux = [s.aux is not None for s in specs]
+        aux_fields = [getattr(self, a) for a in st.aux_states]
+        aux_inits = [next(s.aux_init for s in specs if s.aux == a) for a in st.aux_states]
+        x, v, C, F, J, pw = self.x, self.v, self.C, self.F, self.J, self.plastic_work
         cap = self.sz.capacity
         mass, vol, obj, kind, birth, n_active = self.mass, self.vol, self.obj, self.kind, self.birth, self.n_active
         prm_f, grid_v, grid_m, grid_v0 = self.obj_param, self.grid_v, self.grid_m, self.grid_v0
@@ -255,10 +270,6 @@ class Solver:
             return base, fx, weights(fx)
 
         @ti.func
-        def wave_speed2(prm, Jnow, h):
-            return (prm[COL["lam"]] + 2.0 * prm[COL["mu"]]) * h * Jnow / prm[COL["rho"]]
-
-        @ti.func
         def kind_of(p):
             """The particle's material kind (a constant when the scene has only one)."""
             k = 0
@@ -267,41 +278,44 @@ class Solver:
             return k
 
         @ti.func
+        def state_of(p, i: ti.template()):
+            """The stored (F, J, hardening) of particle p as kind i keeps them (placeholders where it keeps none)."""
+            Fp = ti.Matrix.identity(float, dim)
+            Jq = 1.0
+            a = 0.0
+            if ti.static(specs[i].uses_F):
+                Fp = F[p]
+            if ti.static(specs[i].uses_J):
+                Jq = J[p]
+            if ti.static(has_aux[i]):
+                a = ti.static(auxf[i])[p]
+            return Fp, Jq, a
+
+        @ti.func
         def constitutive(p, dt):
             """Update the particle's deformation; return its Kirchhoff stress and squared wave speed."""
             tau = ti.Matrix.zero(float, dim, dim)
             c2 = 0.0
             prm = prm_f[obj[p]]
             k = kind_of(p)
-            for kk in ti.static(kinds):
-                if ti.static(single) or k == int(kk):
-                    if ti.static(kk == Kind.WATER):
-                        J[p] = upd["water_volume"](J[p] * (1.0 + dt * C[p].trace()), prm)
-                        tau = upd["water"](J[p], prm, C[p])
-                        c2 = wave_speed2(prm, J[p], 1.0)
-                    else:
-                        Fn = (ti.Matrix.identity(float, dim) + dt * C[p]) @ F[p]
-                        if ti.static(kk == Kind.COROTATED):
-                            tau = upd["corotated"](Fn, prm)
-                            F[p] = Fn
-                            c2 = wave_speed2(prm, Fn.determinant(), 1.0)
-                        elif ti.static(kk == Kind.NEO_HOOKEAN):
-                            tau = upd["neo_hookean"](Fn, prm)
-                            F[p] = Fn
-                            c2 = wave_speed2(prm, Fn.determinant(), 1.0)
-                        elif ti.static(kk == Kind.SNOW):
-                            t_, Fe, Jp_new, dW = upd["snow"](Fn, Jp[p], prm)
-                            tau = t_
-                            F[p] = Fe
-                            Jp[p] = Jp_new
-                            pw[p] += vol[p] * dW
-                            c2 = wave_speed2(prm, Fe.determinant(), upd["hardening"](prm, Jp_new))
-                        elif ti.static(kk == Kind.SAND):
-                            t_, Fe, dW = upd["sand"](Fn, prm)
-                            tau = t_
-                            F[p] = Fe
-                            pw[p] += vol[p] * dW
-                            c2 = wave_speed2(prm, Fe.determinant(), 1.0)
+            for i in ti.static(range(len(specs))):
+                if ti.static(single) or k == ti.static(specs[i].id):
+                    Fp, Jq, a = state_of(p, i)
+                    if ti.static(specs[i].uses_F):  # the trial state: F <- (I + dt C) F, J <- (1 + dt tr C) J
+                        Fp = (ti.Matrix.identity(float, dim) + dt * C[p]) @ Fp
+                    if ti.static(specs[i].uses_J):
+                        Jq = Jq * (1.0 + dt * C[p].trace())
+                    t_, Fe, Je, a_new, dW = updates[i](Fp, Jq, a, C[p], prm, dt)
+                    tau = t_
+                    if ti.static(specs[i].uses_F):
+                        F[p] = Fe
+                    if ti.static(specs[i].uses_J):
+                        J[p] = Je
+                    if ti.static(has_aux[i]):
+                        ti.static(auxf[i])[p] = a_new
+                    if ti.static(specs[i].plastic):
+                        pw[p] += vol[p] * dW
+                    c2 = wave_speeds2[i](Fe, Je, a_new, prm)
             return tau, c2
 
         @ti.func
@@ -444,19 +458,13 @@ class Solver:
             e = 0.0
             prm = prm_f[obj[p]]
             k = kind_of(p)
-            for kk in ti.static(kinds):
-                if ti.static(single) or k == int(kk):
-                    if ti.static(kk == Kind.WATER):
-                        e = upd["water_psi"](J[p], prm)
-                    elif ti.static(kk == Kind.COROTATED):
-                        e = upd["corotated_energy"](F[p], prm)
-                    elif ti.static(kk == Kind.NEO_HOOKEAN):
-                        e = upd["neo_hookean_energy"](F[p], prm)
-                    elif ti.static(kk == Kind.SNOW):
-                        e = upd["snow_energy"](F[p], Jp[p], prm)
-                    elif ti.static(kk == Kind.SAND):
-                        e = upd["sand_energy"](F[p], prm)
+            for i in ti.static(range(len(specs))):
+                if ti.static(single) or k == ti.static(specs[i].id):
+                    Fp, Jq, a = state_of(p, i)
+                    e = energies[i](Fp, Jq, a, prm)
             return e
+
+        volume_kinds = [s.id for s in specs if s.uses_J and not s.uses_F]  # volume ratio kept as J, not det F
 
         @ti.func
         def det_of(p):
@@ -467,8 +475,9 @@ class Solver:
                 j = F[p].determinant()
             else:
                 j = F[p].determinant()
-                if kind[p] == int(Kind.WATER):
-                    j = J[p]
+                for kk in ti.static(volume_kinds):
+                    if kind[p] == kk:
+                        j = J[p]
             return j
 
         diag, n_obj, n_obj_f = self.diag, self.sz.n_objects, self.n_obj
@@ -659,15 +668,16 @@ class Solver:
                     F[p] = ti.Matrix.identity(float, dim)
                 if ti.static(st.has_J):
                     J[p] = js[p]
-                if ti.static(st.has_Jp):
-                    Jp[p] = 1.0
+                for q in ti.static(range(len(aux_fields))):
+                    aux_fields[q][p] = aux_inits[q]
                 if ti.static(st.plastic):
                     pw[p] = 0.0
             n_active[None] = n
             n_binned[None] = 0
 
         stress_out = self.stress_out
-        pool = [f for f in (x, v, C, F, J, Jp, pw, mass, vol, obj, kind, birth, stress_out, order) if f is not None]
+        pool = [f for f in (x, v, C, F, J, *aux_fields, pw, mass, vol, obj, kind, birth, stress_out, order)
+                if f is not None]
         grids = [f for f in (grid_v, grid_m, grid_v0) if f is not None]
         per_object = [self.obj_mass, self.obj_mx, self.obj_mv, self.obj_lo, self.obj_hi]
 
@@ -703,20 +713,11 @@ class Solver:
                 tau = ti.Matrix.zero(float, dim, dim)
                 prm = prm_f[obj[p]]
                 k = kind_of(p)
-                for kk in ti.static(kinds):
-                    if ti.static(single) or k == int(kk):
-                        if ti.static(kk == Kind.WATER):
-                            tau = upd["water"](J[p], prm, C[p])
-                        elif ti.static(kk == Kind.COROTATED):
-                            tau = upd["corotated"](F[p], prm)
-                        elif ti.static(kk == Kind.NEO_HOOKEAN):
-                            tau = upd["neo_hookean"](F[p], prm)
-                        elif ti.static(kk == Kind.SNOW):
-                            t_, Fe, Jp_new, dW = upd["snow"](F[p], Jp[p], prm)  # F is already on the yield surface
-                            tau = t_
-                        elif ti.static(kk == Kind.SAND):
-                            t_, Fe, dW = upd["sand"](F[p], prm)
-                            tau = t_
+                for i in ti.static(range(len(specs))):
+                    if ti.static(single) or k == ti.static(specs[i].id):
+                        Fp, Jq, a = state_of(p, i)  # already on the yield surface: dt = 0 changes nothing
+                        t_, Fe, Je, a_new, dW = updates[i](Fp, Jq, a, C[p], prm, 0.0)
+                        tau = t_
                 sigma = tau / ti.max(det_of(p), 1e-6)
                 dev = sigma - sigma.trace() / dim * ti.Matrix.identity(float, dim)
                 stress_out[p] = ti.sqrt(1.5 * (dev * dev).sum())
@@ -770,8 +771,8 @@ class Solver:
                         F[p] = ti.Matrix.identity(float, dim)
                     if ti.static(st.has_J):
                         J[p] = 1.0
-                    if ti.static(st.has_Jp):
-                        Jp[p] = 1.0
+                    for q in ti.static(range(len(aux_fields))):
+                        aux_fields[q][p] = aux_inits[q]
                     if ti.static(st.plastic):
                         pw[p] = 0.0
                 n_active[None] = n0 + k

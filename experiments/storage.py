@@ -33,6 +33,8 @@ os.environ.setdefault("HDF5_USE_FILE_LOCKING", "FALSE")  # shared file systems; 
 import h5netcdf  # noqa: E402
 import h5py  # noqa: E402
 
+from engine.materials import KINDS  # noqa: E402
+
 RUN_FILE = "run.nc"
 MAX_PARTICLE_CHUNK = 65536
 FRAME_CHUNK = 512
@@ -48,7 +50,7 @@ PARTICLE_FIELDS: dict[str, tuple[str, str, str]] = {
     "velocity": ("v", "m/s", "particle velocity"),
 }
 H5_NAMES = {"object": "_nc4_non_coord_object"}  # variable -> HDF5 dataset, where h5netcdf renames it
-MATERIAL_CODES = "0 water, 1 elastic corotated, 2 elastic neo-Hookean, 3 snow, 4 sand"
+MATERIAL_CODES = ", ".join(f"{k} {s.flag}" for k, s in KINDS.items())  # from the engine's material registry
 
 
 @dataclass(frozen=True)
@@ -207,8 +209,8 @@ class RunWriter:
                 v[:] = np.array([str(x) for x in vals], dtype=object)
 
         self._var("material", ("particle",), np.int8, "1", f"material kind ({MATERIAL_CODES}; -1 never born)",
-                  chunks=(pchunk,), compress=static_compressed, flag_values=np.arange(5, dtype=np.int8),
-                  flag_meanings="water elastic_corotated elastic_neo_hookean snow sand")
+                  chunks=(pchunk,), compress=static_compressed, flag_values=np.array(list(KINDS), dtype=np.int8),
+                  flag_meanings=" ".join(s.flag for s in KINDS.values()))
         self._var("object", ("particle",), np.int32, "1", "object index along the object dimension (-1 never born)",
                   chunks=(pchunk,), compress=static_compressed)
         self._var("mass", ("particle",), np.float64, _units(dim, "kg", "kg/m"),

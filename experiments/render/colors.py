@@ -7,10 +7,12 @@ import warnings
 import numpy as np
 from matplotlib import colormaps
 
+from engine.materials import KINDS
+
 from .source import FrameSource, rgb
 
 MODES = ("object", "material", "speed", "stress")
-MATERIAL_COLORS = {0: "#3399ff", 1: "#ff8800", 2: "#ffb347", 3: "#eef2ff", 4: "#d9b26f"}
+MATERIAL_COLORS = {k: s.color for k, s in KINDS.items()}  # from the engine's material registry
 SCALAR_CMAP = {"speed": "plasma", "stress": "inferno"}
 
 
@@ -25,7 +27,8 @@ class Colorer:
             mode = "speed"
         self.src, self.mode = src, mode
         self.table = np.array(src.colors or [(1.0, 1.0, 1.0)], float)
-        self.materials = np.array([rgb(MATERIAL_COLORS[k]) for k in range(5)], float)
+        n_codes = max(MATERIAL_COLORS) + 1
+        self.materials = np.array([rgb(MATERIAL_COLORS.get(k, "#ffffff")) for k in range(n_codes)], float)
         self.vmax = self._scale() if mode in SCALAR_CMAP else 1.0
         self.cmap = colormaps[SCALAR_CMAP.get(mode, "plasma")]
 
@@ -49,7 +52,7 @@ class Colorer:
             idx = np.clip(self.src.object[keep], 0, len(self.table) - 1)
             return self.table[idx]
         if self.mode == "material":
-            return self.materials[np.clip(self.src.material[keep], 0, 4)]
+            return self.materials[np.clip(self.src.material[keep], 0, len(self.materials) - 1)]
         s = np.nan_to_num(self._scalar(i)[keep] / self.vmax)
         return self.cmap(np.clip(s, 0.0, 1.0))[:, :3]
 

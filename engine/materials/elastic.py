@@ -1,0 +1,74 @@
+"""Hyperelastic solids: fixed corotated (Stomakhin et al. 2012) and compressible neo-Hookean."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+from types import SimpleNamespace
+from typing import ClassVar
+
+import taichi as ti
+
+from .base import Elasticity, KindSpec, svd
+from .strain import LAM, MU, lame_wave_speed2, strain_funcs
+
+
+@dataclass(frozen=True)
+class Elastic(Elasticity):
+    """Hyperelastic solid: fixed corotated (default) or neo-Hookean."""
+
+    model: str = "corotated"
+    type_name: ClassVar[str] = "elastic"
+
+    @property
+    def kind_id(self) -> int:  # type: ignore[override]  # the model picks the compiled branch
+        return 2 if self.model == "neo_hookean" else 1
+
+    def validate(self) -> None:
+        super().validate()
+        if self.model not in ("corotated", "neo_hookean"):
+            raise ValueError(f"model: must be 'corotated' or 'neo_hookean', got {self.model!r}")
+
+
+@cache
+def corotated_funcs(dim: int, viscous: bool) -> SimpleNamespace:
+    s = strain_funcs(dim)
+
+    @ti.func
+    def update(F, J, aux, C, prm, dt):
+        U, sig, V = svd(F)
+        return s.corotated_tau(prm[MU], prm[LAM], F, U, V), F, J, aux, 0.0
+
+    @ti.func
+    def energy(F, J, aux, prm):
+        U, sig, V = svd(F)
+        return s.corotated_psi(prm[MU], prm[LAM], sig, F.determinant())
+
+    return SimpleNamespace(update=update, energy=energy, wave_speed2=lame_wave_speed2)
+
+
+@cache
+def neo_hookean_funcs(dim: int, viscous: bool) -> SimpleNamespace:
+
+    @ti.func
+    def update(F, J, aux, C, prm, dt):
+        """tau = mu (F F^T - I) + lam ln J I."""
+        Jf = F.determinant()
+        eye = ti.Matrix.identity(float, dim)
+        return prm[MU] * (F @ F.transpose() - eye) + prm[LAM] * ti.log(ti.max(Jf, 1e-8)) * eye, F, J, aux, 0.0
+
+    @ti.func
+    def energy(F, J, aux, prm):
+        """psi = mu/2 (tr F^T F - d) - mu ln J + lam/2 (ln J)^2."""
+        lnJ = ti.log(ti.max(F.determinant(), 1e-8))
+        return 0.5 * prm[MU] * ((F.transpose() @ F).trace() - dim) - prm[MU] * lnJ + 0.5 * prm[LAM] * lnJ**2
+
+    return SimpleNamespace(update=update, energy=energy, wave_speed2=lame_wave_speed2)
+
+
+KINDS = (
+    KindSpec(id=1, name="COROTATED", label="elastic", flag="elastic_corotated", color="#ff8800", material=Elastic,
+             funcs=corotated_funcs, needs_svd=True),
+    KindSpec(id=2, name="NEO_HOOKEAN", label="elastic", flag="elastic_neo_hookean", color="#ffb347",
+             material=Elastic, funcs=neo_hookean_funcs),
+)
