@@ -8,6 +8,7 @@ from material_probe import probe, random_F
 
 from engine import Elastic, Sand, Snow, Water
 from engine.materials import KINDS
+from engine.materials.herschel_bulkley import HerschelBulkley
 
 # one material per registered kind with F, in its elastic regime, and the singular values of the probes
 ELASTIC = {
@@ -15,6 +16,7 @@ ELASTIC = {
     "NEO_HOOKEAN": (Elastic(E=1e5, nu=0.3, model="neo_hookean"), (0.8, 1.25)),
     "SNOW": (Snow(theta_c=0.9, theta_s=5.0), (0.8, 1.25)),
     "SAND": (Sand(friction_angle=89.0), (0.8, 0.9)),  # inside the cone: compressed, small deviator
+    "HERSCHEL_BULKLEY": (HerschelBulkley(yield_stress=1e12), (0.8, 1.25)),
 }
 H = 1e-3
 

@@ -7,6 +7,7 @@ from material_probe import probe, random_F
 
 from engine import Sand, Snow
 from engine.materials import KINDS, lame
+from engine.materials.herschel_bulkley import HerschelBulkley
 
 
 def hencky(F):
@@ -30,10 +31,21 @@ def sand_inside(m, out, tol):
     return ok
 
 
+def von_mises_inside(m, out, tol):
+    """|dev tau| <= sqrt(2/3) yield_stress (the rate-independent limit, consistency 0)."""
+    tau = out["tau"]
+    d = tau.shape[-1]
+    dev = tau - np.trace(tau, axis1=1, axis2=2)[:, None, None] / d * np.eye(d)
+    return (np.linalg.norm(dev, axis=(1, 2)) <= np.sqrt(2 / 3) * m.yield_stress * (1 + tol)).all()
+
+
 # kind -> (material past yield, singular values that yield, singular values that do not, check inside)
 PLASTIC = {
     "SNOW": (Snow(), (0.85, 1.15), (0.99, 1.005), snow_inside),
     "SAND": (Sand(), (0.7, 1.3), (0.85, 0.87), sand_inside),
+    # consistency 0: the rate-independent limit (with a consistency the step relaxes towards the surface over
+    # time, tests/test_materials_herschel_bulkley.py)
+    "HERSCHEL_BULKLEY": (HerschelBulkley(consistency=0.0), (0.9, 1.1), (0.999, 1.001), von_mises_inside),
 }
 DT = 1e-3
 

@@ -20,6 +20,7 @@ MATERIAL_MODULES = (
     "elastic",
     "snow",
     "sand",
+    "herschel_bulkley",
 )
 MODULES = tuple(import_module(f"{__name__}.{name}") for name in MATERIAL_MODULES)
 
