@@ -9,6 +9,7 @@ from material_probe import probe, random_F
 from engine import Elastic, Sand, Snow, Water
 from engine.materials import KINDS
 from engine.materials.herschel_bulkley import HerschelBulkley
+from engine.materials.von_mises import VonMises
 
 # one material per registered kind with F, in its elastic regime, and the singular values of the probes
 ELASTIC = {
@@ -17,6 +18,7 @@ ELASTIC = {
     "SNOW": (Snow(theta_c=0.9, theta_s=5.0), (0.8, 1.25)),
     "SAND": (Sand(friction_angle=89.0), (0.8, 0.9)),  # inside the cone: compressed, small deviator
     "HERSCHEL_BULKLEY": (HerschelBulkley(yield_stress=1e12), (0.8, 1.25)),
+    "VON_MISES": (VonMises(yield_stress=1e12), (0.8, 1.25)),
 }
 H = 1e-3
 

@@ -8,6 +8,7 @@ from material_probe import probe, random_F
 from engine import Sand, Snow
 from engine.materials import KINDS, lame
 from engine.materials.herschel_bulkley import HerschelBulkley
+from engine.materials.von_mises import VonMises
 
 
 def hencky(F):
@@ -39,6 +40,15 @@ def von_mises_inside(m, out, tol):
     return (np.linalg.norm(dev, axis=(1, 2)) <= np.sqrt(2 / 3) * m.yield_stress * (1 + tol)).all()
 
 
+def j2_inside(m, out, tol):
+    """q = sqrt(3/2) |dev tau| <= yield_stress + H eps_p."""
+    tau = out["tau"]
+    d = tau.shape[-1]
+    dev = tau - np.trace(tau, axis1=1, axis2=2)[:, None, None] / d * np.eye(d)
+    q = np.sqrt(1.5) * np.linalg.norm(dev, axis=(1, 2))
+    return (q <= (m.yield_stress + m.hardening * out["a_out"]) * (1 + tol)).all()
+
+
 # kind -> (material past yield, singular values that yield, singular values that do not, check inside)
 PLASTIC = {
     "SNOW": (Snow(), (0.85, 1.15), (0.99, 1.005), snow_inside),
@@ -46,6 +56,7 @@ PLASTIC = {
     # consistency 0: the rate-independent limit (with a consistency the step relaxes towards the surface over
     # time, tests/test_materials_herschel_bulkley.py)
     "HERSCHEL_BULKLEY": (HerschelBulkley(consistency=0.0), (0.9, 1.1), (0.999, 1.001), von_mises_inside),
+    "VON_MISES": (VonMises(), (0.9, 1.1), (0.999, 1.001), j2_inside),
 }
 DT = 1e-3
 

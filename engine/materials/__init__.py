@@ -21,6 +21,7 @@ MATERIAL_MODULES = (
     "snow",
     "sand",
     "herschel_bulkley",
+    "von_mises",
 )
 MODULES = tuple(import_module(f"{__name__}.{name}") for name in MATERIAL_MODULES)
 
