@@ -41,8 +41,21 @@ def corotated_funcs(dim: int, viscous: bool) -> SimpleNamespace:
 
     @ti.func
     def energy(F, J, aux, prm):
-        U, sig, V = svd(F)
-        return s.corotated_psi(prm[MU], prm[LAM], sig, F.determinant())
+        Jf = F.determinant()
+        e = 0.0
+        if ti.static(dim == 2):
+            # sum (sigma_i - 1)^2 = |F|^2 - 2 tr(R^T F) + 2 with tr(R^T F) = |(F00 + F11, F10 - F01)| for the
+            # rotation R of the polar decomposition: no SVD for the per-frame energy of an uninverted F
+            if Jf > 0:
+                tr = ti.sqrt((F[0, 0] + F[1, 1]) ** 2 + (F[1, 0] - F[0, 1]) ** 2)
+                e = prm[MU] * (F.norm_sqr() - 2.0 * tr + 2.0) + 0.5 * prm[LAM] * (Jf - 1.0) ** 2
+            else:
+                U, sig, V = svd(F)
+                e = s.corotated_psi(prm[MU], prm[LAM], sig, Jf)
+        else:
+            U, sig, V = svd(F)
+            e = s.corotated_psi(prm[MU], prm[LAM], sig, Jf)
+        return e
 
     return SimpleNamespace(update=update, energy=energy, wave_speed2=lame_wave_speed2)
 
