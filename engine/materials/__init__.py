@@ -42,6 +42,7 @@ Kind.spec = property(lambda self: KINDS[int(self)])
 Kind.needs_svd = property(lambda self: KINDS[int(self)].needs_svd)
 Kind.plastic = property(lambda self: KINDS[int(self)].plastic)
 Kind.label = property(lambda self: KINDS[int(self)].label)
+Material.kind_enum = Kind
 
 
 from .elastic import Elastic  # noqa: E402  (the classes of the first materials, importable as before)

@@ -60,11 +60,11 @@ class Material:
     kind_id: ClassVar[int] = -1  # the compiled branch (a KindSpec id); a property where a field picks it
     columns: ClassVar[tuple[str, ...]] = ("mu", "lam", "rho")  # layout of this material's obj_param row
 
+    kind_enum: ClassVar[Any] = None  # the `Kind` enum, set by the registry (engine/materials/__init__.py)
+
     @property
     def kind(self):
-        from . import Kind  # the enum is assembled by the registry
-
-        return Kind(self.kind_id)
+        return self.kind_enum(self.kind_id)
 
     @classmethod
     def col(cls, name: str) -> int:
