@@ -44,11 +44,16 @@ def corotated_funcs(dim: int, viscous: bool) -> SimpleNamespace:
         Jf = F.determinant()
         e = 0.0
         if ti.static(dim == 2):
-            # sum (sigma_i - 1)^2 = |F|^2 - 2 tr(R^T F) + 2 with tr(R^T F) = |(F00 + F11, F10 - F01)| for the
-            # rotation R of the polar decomposition: no SVD for the per-frame energy of an uninverted F
+            # sum (sigma_i - 1)^2 = |F - R|^2 for the rotation R of the polar decomposition, which in 2D is
+            # the direction of (F00 + F11, F10 - F01): no SVD for the per-frame energy of an uninverted F.
+            # The difference F - R is formed first (|F|^2 - 2 tr(R^T F) + 2 cancels to nothing in f32 for a
+            # stiff body's small strains)
             if Jf > 0:
-                tr = ti.sqrt((F[0, 0] + F[1, 1]) ** 2 + (F[1, 0] - F[0, 1]) ** 2)
-                e = prm[MU] * (F.norm_sqr() - 2.0 * tr + 2.0) + 0.5 * prm[LAM] * (Jf - 1.0) ** 2
+                a, b = F[0, 0] + F[1, 1], F[1, 0] - F[0, 1]
+                n = ti.sqrt(a * a + b * b)
+                c, s_ = a / n, b / n
+                R = ti.Matrix([[c, -s_], [s_, c]])
+                e = prm[MU] * (F - R).norm_sqr() + 0.5 * prm[LAM] * (Jf - 1.0) ** 2
             else:
                 U, sig, V = svd(F)
                 e = s.corotated_psi(prm[MU], prm[LAM], sig, Jf)
