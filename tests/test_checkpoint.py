@@ -86,6 +86,9 @@ def test_checkpoint_of_another_scene_is_ignored(tmp_path):
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_signal_finishes_the_file_as_interrupted(tmp_path, sig):
     spec = _spec()
+    # Python's own SIGINT handler (KeyboardInterrupt), whatever this process inherited: a shell starts a
+    # background job with SIGINT ignored, and Python then installs none
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
 
     def signal_at_3(frame):
         if frame.index == 3:
@@ -97,3 +100,4 @@ def test_signal_finishes_the_file_as_interrupted(tmp_path, sig):
         assert ds.attrs["status"] == "interrupted" and int(ds.attrs["complete"]) == 0
         assert ds.sizes["frame"] == 4 and np.isfinite(ds["total_energy"].values).all()
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the handler is put back
+    signal.signal(signal.SIGINT, previous)

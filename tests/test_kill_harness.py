@@ -39,9 +39,15 @@ def _setup(tmp: Path, n_points: int) -> Path:
 
 
 def _check_partial(pdir: Path) -> int:
-    """The unfinished run file reads back up to its last flush; returns how many frames are valid."""
+    """The unfinished run file reads back up to its last flush; returns how many frames are valid. A file
+    whose run ended (complete=1) but whose point has no DONE yet (killed while its metrics were computed)
+    reads back whole; the point is redone on resume either way."""
     with open_run_file(pdir / "run.nc") as ds:
-        assert int(ds.attrs["complete"]) == 0
+        if int(ds.attrs["complete"]) == 1:
+            assert ds.attrs["status"] in ("ok", "diverged", "failed")
+            assert len(ds["time"]) == ds.sizes["frame"] and np.isfinite(ds["time"].values).all()
+        else:
+            assert int(ds.attrs["complete"]) == 0
         for name in ds.variables:
             assert ds[name].values.shape == ds[name].shape  # every variable reads
         t = ds["time"].values
