@@ -547,10 +547,10 @@ class Solver:
                         acc[DI["lx"]] += Lp[0] + Bs[2, 1] - Bs[1, 2]
                         acc[DI["ly"]] += Lp[1] + Bs[0, 2] - Bs[2, 0]
                         acc[DI["lz"]] += Lp[2] + Bs[1, 0] - Bs[0, 1]
-                    j = ti.cast(det_of(p), ti.f64)
+                    jw = det_of(p)  # in the working precision, for the checks; j in f64 for the sums
+                    j = ti.cast(jw, ti.f64)
                     acc[DI["min_J"]] = ti.min(acc[DI["min_J"]], j)
                     acc[DI["max_J"]] = ti.max(acc[DI["max_J"]], j)
-                    jw = det_of(p)
                     if (finite_particle(p) & finite(jw)) == 0:
                         ck[0] += 1.0
                         ck[1] = ti.min(ck[1], p)
