@@ -16,10 +16,13 @@ import numpy as np
 
 from . import runtime
 from .errors import SimulationDiverged
-from .materials import AUX_STATES, Kind
+from .materials import Kind
 from .particles import Emitter, ParticleSet
+from .readout import particle_arrays, static_particle_data, unpack_diagnostics
 from .settings import WALL_TYPES, Domain, Numerics, TimeStepping, Walls
-from .solver import CI, DI, FRAME_BLOCK, SLAB_WIDTH, Sizes, Structure, get_solver, slab_budget
+from .solver import CI, FRAME_BLOCK, Sizes, Structure, get_solver, slab_budget
+from .state import restore_state, take_state
+from .upload import upload
 
 MASS_MODELS = ("consistent", "legacy")
 GRADV_LIMIT = 0.2  # dt <= 0.2 / |grad v| (Sun, Shinar, Schroeder 2020)
@@ -93,7 +96,7 @@ class Simulation:
         self.grid_shape, self.n_objects = grid, n_obj
         self.solver = get_solver(self.structure, Sizes(capacity=capacity, grid=grid, n_objects=n_obj))
         self.capacity, self.n_initial = capacity, n0
-        self._upload()
+        self._maxima, self._n_active = upload(self)
         self.t, self.step_count = 0.0, 0
         self._emitted = [0] * len(self.emitters)
         self._stats = StepStats()
@@ -132,55 +135,6 @@ class Simulation:
         if self.mass_model == "legacy":
             return (0.5 * self.domain.dx) ** self.domain.dim
         return obj.volume / obj.n
-
-    def _upload(self) -> None:
-        s, dim, dom = self.solver, self.domain.dim, self.domain
-        fdt = np.float64 if self.numerics.precision == "f64" else np.float32
-        n0 = self.n_initial
-        xs = np.zeros((max(n0, 1), dim), fdt)
-        vs = np.zeros_like(xs)
-        ms = np.zeros(max(n0, 1), fdt)
-        vols = np.zeros_like(ms)
-        objs = np.zeros(max(n0, 1), np.int32)
-        kinds = np.zeros_like(objs)
-        js = np.ones_like(ms)
-        i = 0
-        params = np.zeros((s.sz.n_objects, s.obj_param.n), dtype=np.float64)
-        for o_id, o in enumerate(self.objects):
-            sl = slice(i, i + o.n)
-            xs[sl], vs[sl] = o.positions, o.velocities
-            pv = self.particle_volume(o)
-            if o.J is not None:  # compressed start: reference volume = current share / J
-                js[sl] = o.J
-                pv = pv / o.J
-            vols[sl], ms[sl] = pv, pv * o.material.density
-            objs[sl], kinds[sl] = o_id, int(o.material.kind)
-            row = o.material.row()  # each material's own columns; the rest of the table row unused
-            params[o_id, :len(row)] = row
-            i += o.n
-        for k, e in enumerate(self.emitters):
-            row = e.material.row()
-            params[len(self.objects) + k, :len(row)] = row
-        s.reset()
-        s.obj_param.from_numpy(params.astype(fdt))
-        s.load(xs, vs, ms, vols, objs, kinds, js, n0)
-        s.grid_n[None] = list(self.grid_shape)
-        s.n_obj[None] = self.n_objects
-        codes, mus = self.walls.table(dim)
-        s.wall_type.from_numpy(np.asarray(codes, np.int32))
-        s.wall_mu.from_numpy(np.asarray(mus, fdt))
-        s.gravity[None] = self.gravity.tolist()
-        s.origin[None] = [-dom.padding * dom.dx] * dim
-        s.upper[None] = list(dom.size)
-        s.dx[None] = dom.dx
-        s.pad[None] = dom.padding
-        s.flip_ratio[None] = self.numerics.flip_ratio
-        v2 = max([float(np.max(np.sum(o.velocities**2, axis=1))) for o in self.objects]
-                 + [e.speed**2 for e in self.emitters])
-        c0 = max(m.material.p_wave_speed() for m in [*self.objects, *self.emitters])
-        # squared maxima of wave speed, particle speed and |grad v| from the last substep (host copy)
-        self._maxima = np.array([c0**2, v2, 0.0])
-        self._n_active = n0
 
     # ------------------------------------------------------------------ stepping
     @property
@@ -227,27 +181,13 @@ class Simulation:
             self._injected += n_new * pm * (0.5 * e.speed**2 - float(self.gravity @ pos))
 
     def _rebin(self) -> None:
-        """Sort particles into slabs along the axis of largest extent for the lock-free scatter."""
-        s = self.solver
+        """Sort particles into slabs along the axis of largest extent for the lock-free scatter (on the
+        device, `engine.scatter`)."""
         self._travel = 0.0
         if self.structure.scatter != "colored":
             return
-        n = self.n_active
-        x = s.x.to_numpy()[:n].astype(np.float64)
-        shift = 0.5 if self.numerics.kernel == "quadratic" else 1.0
-        base = np.floor((x + self.domain.padding * self.domain.dx) / self.domain.dx - shift)
-        hi = np.asarray(self.grid_shape) - self.numerics.stencil
-        base = np.clip(np.nan_to_num(base, nan=0.0), 0, hi).astype(np.int64)
-        axis = int(np.argmax(np.ptp(x, axis=0))) if n else 0
-        slab = base[:, axis] // SLAB_WIDTH
-        order = np.zeros(s.sz.capacity, np.int32)
-        order[:n] = np.argsort(slab, kind="stable")
-        start = np.zeros(s.n_slabs + 1, np.int32)
-        start[1:] = np.cumsum(np.bincount(slab, minlength=s.n_slabs)[:s.n_slabs])
-        s.order.from_numpy(order)
-        s.slab_start.from_numpy(start)
-        s.n_binned[None] = n
-        self._n_binned = n
+        self.solver.rebin()
+        self._n_binned = self.n_active
 
     def _maybe_rebin(self, v: float, dt: float) -> None:
         """Re-bin before particles could have crossed into another slab's writing range."""
@@ -376,7 +316,7 @@ class Simulation:
                                          cfl=self._cfl(stats))
             yield Frame(index, t, stats, diag, current=k == len(block) - 1)
 
-    # ------------------------------------------------------------------ output
+    # ------------------------------------------------------------------ output (engine.readout)
     def diagnostics(self) -> dict:
         """Energies (J), mass (kg), momenta, max speed, and per-object centre of mass, velocity, bbox."""
         s = self.solver  # the frame-end kernel into its scratch row (its checks and worst particle unused)
@@ -385,106 +325,30 @@ class Simulation:
 
     def _unpack(self, bufs: np.ndarray) -> list[dict]:
         """One diagnostics dict per row of `bufs` (rows of the solver's diagnostics layout)."""
-        s, dim, n_obj = self.solver, self.domain.dim, self.n_objects
-        d = bufs[:, :len(DI)]
-        per = bufs[:, len(DI):].reshape(len(bufs), s.sz.n_objects, 1 + 4 * dim)[:, :n_obj]
-        om = per[:, :, 0]
-        safe = np.where(om > 0, om, np.nan)[:, :, None]
-        com, vel = per[:, :, 1:1 + dim] / safe, per[:, :, 1 + dim:1 + 2 * dim] / safe
-        lo, hi = per[:, :, 1 + 2 * dim:1 + 3 * dim].copy(), per[:, :, 1 + 3 * dim:].copy()
-        lo[om == 0] = np.nan
-        hi[om == 0] = np.nan
-        total = d[:, DI["kinetic"]] + d[:, DI["gravitational"]] + d[:, DI["elastic"]]
-        scalars = {k: d[:, DI[k]].tolist() for k in ("kinetic", "gravitational", "elastic", "plastic", "mass",
-                                                     "max_speed", "min_J", "max_J")}
-        momentum = d[:, DI["px"]:DI["px"] + dim].copy()
-        angular = d[:, DI["lz"]].copy() if dim == 2 else d[:, DI["lx"]:DI["lz"] + 1].copy()
-        out = []
-        for k in range(len(bufs)):
-            row = {name: vals[k] for name, vals in scalars.items()}
-            row.update(total=float(total[k]), momentum=momentum[k], angular_momentum=angular[k],
-                       object_mass=om[k], object_com=com[k], object_velocity=vel[k], object_bbox_min=lo[k],
-                       object_bbox_max=hi[k])
-            out.append(row)
-        return out
+        return unpack_diagnostics(bufs, self.domain.dim, self.n_objects, self.solver.sz.n_objects)
 
     def particles(self, names: Sequence[str] = ("x", "v")) -> dict[str, np.ndarray]:
         """Particle arrays over the whole pool (capacity rows); rows of unborn particles are NaN.
 
         Names: x (m), v (m/s), C (1/s), F, J, the materials' hardening variables (Jp, ...), stress (von Mises
         Cauchy stress, Pa)."""
-        s, n = self.solver, self.n_active
-        out = {}
-        for name in names:
-            if name == "stress":
-                s.particle_stress()
-                a = s.stress_out.to_numpy()[:self.capacity].astype(np.float64)
-                a[n:] = np.nan
-                out[name] = a
-                continue
-            if name not in ("x", "v", "F", "C", "J", *AUX_STATES):
-                raise KeyError(name)
-            f = getattr(s, name)
-            if f is None:
-                continue
-            a = f.to_numpy()[:self.capacity].astype(np.float64)
-            a[n:] = np.nan
-            out[name] = a
-        return out
+        return particle_arrays(self.solver, names, self.n_active, self.capacity)
 
     def static_particle_data(self) -> dict[str, np.ndarray]:
         """Per-particle material kind, object id, mass (kg), volume and birth time (s; NaN if unborn)."""
-        s, n = self.solver, self.n_active
-        cap = self.capacity
-        birth = s.birth.to_numpy()[:cap].astype(np.float64)
-        birth[n:] = np.nan
-        mass = s.mass.to_numpy()[:cap].astype(np.float64)
-        mass[n:] = np.nan
-        return {"kind": s.kind.to_numpy()[:cap], "object": s.obj.to_numpy()[:cap], "mass": mass,
-                "volume": s.vol.to_numpy()[:cap].astype(np.float64), "birth": birth}
+        return static_particle_data(self.solver, self.n_active, self.capacity)
 
-    # ------------------------------------------------------------------ checkpoint state
-    # Everything that changes while stepping, so that restore(state()) on a Simulation built from the same
-    # scene continues bit for bit: particle fields, the scatter binning, the host-side stepping state.
-    _STATE_FIELDS = ("x", "v", "C", "F", "J", *AUX_STATES, "plastic_work", "mass", "vol", "obj", "kind", "birth",
-                     "order", "slab_start", "n_active", "n_binned")
-    _STATE_SCALARS = ("t", "step_count", "_injected", "_last_dt", "_travel", "_n_binned", "_n_active",
-                      "_energy_scale")
-
+    # ------------------------------------------------------------------ checkpoint state (engine.state)
     def state(self) -> dict[str, np.ndarray]:
-        """The full solver state as numpy arrays and scalars (names prefixed `field.`, `host.`, `initial.`)."""
-        s = self.solver
-        out: dict[str, np.ndarray] = {}
-        for name in self._STATE_FIELDS:
-            f = getattr(s, name, None)
-            if f is not None:
-                out[f"field.{name}"] = f.to_numpy()
-        for name in self._STATE_SCALARS:
-            out[f"host.{name}"] = np.asarray(getattr(self, name, 0))
-        out["host._maxima"] = np.asarray(self._maxima, dtype=np.float64)
-        out["host._emitted"] = np.asarray(self._emitted, dtype=np.int64)
-        for k, v in self.initial_diagnostics.items():
-            out[f"initial.{k}"] = np.asarray(v)
-        return out
+        """The full solver state as numpy arrays and scalars (names prefixed `field.`, `host.`, `initial.`):
+        restore(state()) on a Simulation built from the same scene continues bit for bit."""
+        return take_state(self)
 
     def restore(self, state: dict[str, np.ndarray]) -> None:
         """Put back a `state()` taken from a Simulation of the same scene (same fields and sizes)."""
-        s = self.solver
-        for name in self._STATE_FIELDS:
-            f = getattr(s, name, None)
-            key = f"field.{name}"
-            if f is None:
-                continue
-            if key not in state or tuple(state[key].shape) != tuple(f.to_numpy().shape):
-                raise ValueError(f"checkpoint: field {name} missing or of another shape (not this scene?)")
-            f.from_numpy(np.asarray(state[key]))
-        for name in self._STATE_SCALARS:
-            setattr(self, name, np.asarray(state[f"host.{name}"]).item())
-        self._maxima = np.asarray(state["host._maxima"], dtype=np.float64).copy()
-        self._emitted = [int(n) for n in np.asarray(state["host._emitted"]).reshape(-1)]
-        self.initial_diagnostics = {k.split(".", 1)[1]: (v.item() if v.ndim == 0 else v.copy())
-                                    for k, v in state.items() if k.startswith("initial.")}
+        restore_state(self, state)
         self._stats = StepStats()
+
 
     @property
     def object_names(self) -> list[str]:

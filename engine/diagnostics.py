@@ -1,0 +1,276 @@
+"""The per-frame pass over the particles: diagnostics and instability checks.
+
+`FramePass(solver)` holds the partial sums and the device-side frame buffer; `build(mat)` compiles
+`frame_end` (checks, diagnostics and the worst particle of one frame, into one row of `frame_buf`, pulled
+once per block of frames), `run_checks` (the checks alone, every few substeps) and `worst_particle`.
+Sums are in f64 over fixed blocks of particles, reduced in block order: bit-identical whatever the
+thread count.
+"""
+
+import taichi as ti
+
+# Layout of the scalar diagnostics vector.
+DIAG = ("kinetic", "gravitational", "elastic", "plastic", "mass", "max_speed",
+        "px", "py", "pz", "lx", "ly", "lz", "min_J", "max_J")
+DI = {k: i for i, k in enumerate(DIAG)}
+# Layout of the instability check vector.
+CHECK = ("nan", "outside", "min_J", "max_J", "nan_particle", "outside_particle", "j_particle", "worst")
+CI = {k: i for i, k in enumerate(CHECK)}
+N_DIAG, N_CHECK = len(DIAG), len(CHECK)
+# the check columns the frame pass reduces per block: counts summed, first particles and min J minimised
+CHECK_PARTS = ("nan", "nan_particle", "j_particle", "outside", "outside_particle", "min_J", "max_J")
+DIAG_BLOCK = 256  # particles per partial sum of the diagnostics (fixed: sums independent of threads)
+FRAME_BLOCK = 64  # frames whose results stay on the device between two pulls
+
+
+class FramePass:
+    """Fields of the per-frame reductions of one solver and the kernels that fill them."""
+
+    def __init__(self, s):
+        self.s = s
+        dim, n_obj = s.st.dim, s.sz.n_objects
+        n_blocks = (s.sz.capacity + DIAG_BLOCK - 1) // DIAG_BLOCK
+        self.part = ti.field(ti.f64, (n_blocks, N_DIAG))
+        self.part_obj = ti.field(ti.f64, (n_blocks, n_obj, 1 + 4 * dim))
+        self.part_ck = ti.field(ti.f64, (n_blocks, len(CHECK_PARTS)))
+        self.check = ti.field(float, N_CHECK)
+        self.n_diag_out = N_DIAG + n_obj * (1 + 4 * dim)
+        # per-frame results kept on the device and pulled once per block of frames: each row holds the
+        # diagnostics (n_diag_out), the check vector (N_CHECK) and the worst particle of the energy/CFL checks
+        self.frame_width = self.n_diag_out + N_CHECK + 1
+        self.frame_buf = ti.field(ti.f64, (FRAME_BLOCK + 1, self.frame_width))  # last row: scratch
+
+    def build(self, mat) -> None:  # noqa: C901 - the reductions of one frame
+        """Compile frame_end, run_checks and worst_particle; `mat` holds the material functions."""
+        s = self.s
+        st = s.st
+        dim = st.dim
+        apic, quadratic = st.transfer == "apic", st.kernel == "quadratic"
+        x, v, C, pw, mass, vol, obj = s.x, s.v, s.C, s.plastic_work, s.mass, s.vol, s.obj
+        F = s.F
+        gravity, origin, upper, dxf, pad, n_active = s.gravity, s.origin, s.upper, s.dx, s.pad, s.n_active
+        energy_density, det_of = mat.energy_density, mat.det_of
+        frame_buf = self.frame_buf
+        n_out = self.n_diag_out
+        worst_col = n_out + N_CHECK
+        n_obj, n_obj_f = s.sz.n_objects, s.n_obj
+        affine_D = 0.25 if quadratic else 1.0 / 3.0
+
+        n_per = 1 + 4 * dim  # per object: mass, m x, m v, bbox min, bbox max
+        part, part_obj, part_ck = self.part, self.part_obj, self.part_ck
+        CHECK_COLUMN = tuple(CI[k] for k in CHECK_PARTS)
+        CHECK_START = (0.0, 1e30, 1e30, 0.0, 1e30, 1e30, -1e30)  # identity of each part's reduction
+
+        @ti.func
+        def reduce_diagnostics(row, j_lo, j_hi):
+            """All reductions of one frame into frame_buf[row]: the DIAG scalars, then per object its mass,
+            m x, m v, bounding-box min and max, and the check vector (as check_particles), in one pass over
+            the particles. Parallel over fixed blocks of DIAG_BLOCK particles, each reduced in order in f64
+            into its own partial row, then the partials reduced in block order: the same sums, to the bit,
+            whatever the thread count."""
+            n = n_active[None]
+            lo = origin[None] + (pad[None] - outside_margin) * dxf[None]
+            hi = upper[None] + outside_margin * dxf[None]
+            nb = (n + DIAG_BLOCK - 1) // DIAG_BLOCK
+            dx = dxf[None]
+            for b in range(nb):
+                acc = ti.Vector.zero(ti.f64, N_DIAG)
+                acc[DI["min_J"]] = 1e30
+                acc[DI["max_J"]] = -1e30
+                acc_o = ti.Matrix.zero(ti.f64, n_obj, n_per)  # per object of the compiled bucket
+                ck = ti.Vector(CHECK_START, ti.f64)
+                for o in ti.static(range(n_obj)):
+                    for k in ti.static(range(dim)):
+                        acc_o[o, 1 + 2 * dim + k] = 1e30
+                        acc_o[o, 1 + 3 * dim + k] = -1e30
+                for p in range(b * DIAG_BLOCK, ti.min(n, (b + 1) * DIAG_BLOCK)):
+                    m = ti.cast(mass[p], ti.f64)
+                    xp, vp = ti.cast(x[p], ti.f64), ti.cast(v[p], ti.f64)
+                    ke = 0.5 * m * vp.norm_sqr()
+                    if ti.static(apic):
+                        ke += 0.5 * m * affine_D * dx * dx * ti.cast(C[p].norm_sqr(), ti.f64)
+                    acc[DI["kinetic"]] += ke
+                    acc[DI["gravitational"]] += -m * ti.cast(gravity[None], ti.f64).dot(xp)
+                    acc[DI["elastic"]] += ti.cast(vol[p] * energy_density(p), ti.f64)
+                    if ti.static(st.plastic):
+                        acc[DI["plastic"]] += ti.cast(pw[p], ti.f64)
+                    acc[DI["mass"]] += m
+                    acc[DI["max_speed"]] = ti.max(acc[DI["max_speed"]], vp.norm())
+                    for d in ti.static(range(dim)):
+                        acc[DI["px"] + d] += m * vp[d]
+                    # angular momentum about the origin, with the affine spin term where the transfer carries
+                    # it (APIC); PIC and FLIP particles hold no affine velocity, their C is only the G2P gradient
+                    Bs = ti.Matrix.zero(ti.f64, dim, dim)
+                    if ti.static(apic):
+                        Bs = affine_D * dx * dx * m * ti.cast(C[p], ti.f64)
+                    if ti.static(dim == 2):
+                        acc[DI["lz"]] += m * (xp[0] * vp[1] - xp[1] * vp[0]) + Bs[1, 0] - Bs[0, 1]
+                    else:
+                        Lp = m * xp.cross(vp)
+                        acc[DI["lx"]] += Lp[0] + Bs[2, 1] - Bs[1, 2]
+                        acc[DI["ly"]] += Lp[1] + Bs[0, 2] - Bs[2, 0]
+                        acc[DI["lz"]] += Lp[2] + Bs[1, 0] - Bs[0, 1]
+                    jw = det_of(p)  # in the working precision, for the checks; j in f64 for the sums
+                    j = ti.cast(jw, ti.f64)
+                    acc[DI["min_J"]] = ti.min(acc[DI["min_J"]], j)
+                    acc[DI["max_J"]] = ti.max(acc[DI["max_J"]], j)
+                    if (finite_particle(p) & finite(jw)) == 0:
+                        ck[0] += 1.0
+                        ck[1] = ti.min(ck[1], p)
+                    else:
+                        ck[5] = ti.min(ck[5], j)
+                        ck[6] = ti.max(ck[6], j)
+                        if jw < j_lo or jw > j_hi:
+                            ck[2] = ti.min(ck[2], p)
+                        out = 0
+                        for d in ti.static(range(dim)):
+                            if x[p][d] < lo[d] or x[p][d] > hi[d]:
+                                out = 1
+                        if out:
+                            ck[3] += 1.0
+                            ck[4] = ti.min(ck[4], p)
+                    op = obj[p]
+                    for o in ti.static(range(n_obj)):
+                        if op == o:
+                            acc_o[o, 0] += m
+                            for d in ti.static(range(dim)):
+                                acc_o[o, 1 + d] += m * xp[d]
+                                acc_o[o, 1 + dim + d] += m * vp[d]
+                                acc_o[o, 1 + 2 * dim + d] = ti.min(acc_o[o, 1 + 2 * dim + d], xp[d])
+                                acc_o[o, 1 + 3 * dim + d] = ti.max(acc_o[o, 1 + 3 * dim + d], xp[d])
+                for i in ti.static(range(N_DIAG)):
+                    part[b, i] = acc[i]
+                for i in ti.static(range(len(CHECK_PARTS))):
+                    part_ck[b, i] = ck[i]
+                for o in range(n_obj_f[None]):
+                    for k in ti.static(range(n_per)):
+                        part_obj[b, o, k] = acc_o[o, k]
+            for i in range(N_DIAG):  # partials in block order
+                tot = ti.cast(0.0, ti.f64)
+                if i == DI["min_J"]:
+                    tot = 1e30
+                elif i == DI["max_J"]:
+                    tot = -1e30
+                for b in range(nb):
+                    if i == DI["min_J"]:
+                        tot = ti.min(tot, part[b, i])
+                    elif i == DI["max_J"] or i == DI["max_speed"]:
+                        tot = ti.max(tot, part[b, i])
+                    else:
+                        tot += part[b, i]
+                frame_buf[row, i] = tot
+            for o, k in ti.ndrange(n_obj_f[None], n_per):
+                tot = ti.cast(0.0, ti.f64)
+                if k >= 1 + 2 * dim:
+                    tot = ti.select(k >= 1 + 3 * dim, -1e30, 1e30)
+                for b in range(nb):
+                    if k >= 1 + 3 * dim:
+                        tot = ti.max(tot, part_obj[b, o, k])
+                    elif k >= 1 + 2 * dim:
+                        tot = ti.min(tot, part_obj[b, o, k])
+                    else:
+                        tot += part_obj[b, o, k]
+                frame_buf[row, N_DIAG + o * n_per + k] = tot
+            for i in ti.static(range(len(CHECK_PARTS))):
+                tot = ti.cast(ti.static(CHECK_START[i]), ti.f64)
+                for b in range(nb):
+                    if ti.static(i in (0, 3)):
+                        tot += part_ck[b, i]
+                    elif ti.static(i == 6):
+                        tot = ti.max(tot, part_ck[b, i])
+                    else:
+                        tot = ti.min(tot, part_ck[b, i])
+                frame_buf[row, n_out + CHECK_COLUMN[i]] = tot
+            if frame_buf[row, n_out + CI["j_particle"]] > 1e29:  # J range only reported with a J failure
+                frame_buf[row, n_out + CI["min_J"]] = 1e30
+                frame_buf[row, n_out + CI["max_J"]] = -1e30
+
+        check = self.check
+        outside_margin = 2.0
+
+        f64 = ti.lang.impl.get_runtime().default_fp == ti.f64
+        int_t = ti.i64 if f64 else ti.i32
+        exp_mask = 0x7FF0000000000000 if f64 else 0x7F800000
+
+        @ti.func
+        def finite(a) -> ti.i32:
+            """Exponent bits not all ones: robust to fast-math, which may fold NaN comparisons."""
+            bits = ti.bit_cast(a, int_t)
+            return ti.cast((bits & int_t(exp_mask)) != int_t(exp_mask), ti.i32)
+
+        @ti.func
+        def finite_particle(p) -> ti.i32:
+            ok = 1
+            for d in ti.static(range(dim)):
+                ok &= finite(x[p][d]) & finite(v[p][d])
+                for e in ti.static(range(dim)):
+                    ok &= finite(C[p][d, e])
+                    if ti.static(st.has_F):
+                        ok &= finite(F[p][d, e])
+            return ok
+
+        @ti.func
+        def check_particles(j_lo, j_hi):
+            for i in range(N_CHECK - 1):
+                check[i] = 0.0
+            check[CI["min_J"]] = 1e30
+            check[CI["max_J"]] = -1e30
+            check[CI["nan_particle"]] = 1e30
+            check[CI["outside_particle"]] = 1e30
+            check[CI["j_particle"]] = 1e30
+            lo = origin[None] + (pad[None] - outside_margin) * dxf[None]
+            hi = upper[None] + outside_margin * dxf[None]
+            for p in range(n_active[None]):
+                j = det_of(p)
+                ok = finite_particle(p) & finite(j)
+                if ok == 0:
+                    check[CI["nan"]] += 1.0
+                    ti.atomic_min(check[CI["nan_particle"]], ti.cast(p, float))
+                else:
+                    if j < j_lo or j > j_hi:
+                        ti.atomic_min(check[CI["j_particle"]], ti.cast(p, float))
+                    out = 0
+                    for d in ti.static(range(dim)):
+                        if x[p][d] < lo[d] or x[p][d] > hi[d]:
+                            out = 1
+                    if out:
+                        check[CI["outside"]] += 1.0
+                        ti.atomic_min(check[CI["outside_particle"]], ti.cast(p, float))
+            if check[CI["j_particle"]] < 1e29:  # the J range of the finite particles, for the message only
+                for p in range(n_active[None]):
+                    j = det_of(p)
+                    if finite_particle(p) & finite(j):
+                        check[CI["min_J"]] = ti.min(check[CI["min_J"]], j)
+                        check[CI["max_J"]] = ti.max(check[CI["max_J"]], j)
+
+        @ti.kernel
+        def run_checks(j_lo: float, j_hi: float) -> ti.types.vector(N_CHECK, float):
+            check_particles(j_lo, j_hi)
+            return ti.Vector([check[i] for i in ti.static(range(N_CHECK))])
+
+        @ti.func
+        def find_worst(speed2):
+            check[CI["worst"]] = 1e30
+            for p in range(n_active[None]):
+                if v[p].norm_sqr() >= speed2:
+                    ti.atomic_min(check[CI["worst"]], ti.cast(p, float))
+
+        @ti.kernel
+        def worst_particle(speed2: float):
+            """Lowest index of a particle at least this fast, into check[worst]."""
+            find_worst(speed2)
+
+        @ti.kernel
+        def frame_end(row: ti.i32, j_lo: float, j_hi: float, speed2: float, e_base: ti.f64, e_near: ti.f64,
+                      need_worst: ti.i32):
+            """End of a frame in one launch, into frame_buf[row]: the checks, the diagnostics and, when the CFL
+            check failed (`need_worst`) or the energy came near its limit (total - e_base > e_near), the
+            lowest-index particle at least as fast as `speed2` (-1 otherwise)."""
+            reduce_diagnostics(row, j_lo, j_hi)
+            total = frame_buf[row, DI["kinetic"]] + frame_buf[row, DI["gravitational"]] + frame_buf[row, DI["elastic"]]
+            frame_buf[row, worst_col] = -1.0
+            if need_worst != 0 or total - e_base > e_near:
+                find_worst(speed2)
+                frame_buf[row, worst_col] = check[CI["worst"]]
+
+        self.frame_end, self.run_checks, self.worst_particle = frame_end, run_checks, worst_particle

@@ -1,0 +1,66 @@
+"""What the host reads back from a solver: diagnostics rows as dicts, particle arrays."""
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from .diagnostics import DI
+from .materials import AUX_STATES
+
+PARTICLE_ARRAYS = ("x", "v", "F", "C", "J", *AUX_STATES)
+
+
+def unpack_diagnostics(bufs: np.ndarray, dim: int, n_objects: int, n_compiled: int) -> list[dict]:
+    """One diagnostics dict per row of `bufs` (rows of engine.diagnostics' layout for `n_compiled`
+    object slots, of which the first `n_objects` are used)."""
+    d = bufs[:, :len(DI)]
+    per = bufs[:, len(DI):].reshape(len(bufs), n_compiled, 1 + 4 * dim)[:, :n_objects]
+    om = per[:, :, 0]
+    safe = np.where(om > 0, om, np.nan)[:, :, None]
+    com, vel = per[:, :, 1:1 + dim] / safe, per[:, :, 1 + dim:1 + 2 * dim] / safe
+    lo, hi = per[:, :, 1 + 2 * dim:1 + 3 * dim].copy(), per[:, :, 1 + 3 * dim:].copy()
+    lo[om == 0] = np.nan
+    hi[om == 0] = np.nan
+    total = d[:, DI["kinetic"]] + d[:, DI["gravitational"]] + d[:, DI["elastic"]]
+    scalars = {k: d[:, DI[k]].tolist() for k in ("kinetic", "gravitational", "elastic", "plastic", "mass",
+                                                 "max_speed", "min_J", "max_J")}
+    momentum = d[:, DI["px"]:DI["px"] + dim].copy()
+    angular = d[:, DI["lz"]].copy() if dim == 2 else d[:, DI["lx"]:DI["lz"] + 1].copy()
+    out = []
+    for k in range(len(bufs)):
+        row = {name: vals[k] for name, vals in scalars.items()}
+        row.update(total=float(total[k]), momentum=momentum[k], angular_momentum=angular[k],
+                   object_mass=om[k], object_com=com[k], object_velocity=vel[k], object_bbox_min=lo[k],
+                   object_bbox_max=hi[k])
+        out.append(row)
+    return out
+
+
+def particle_arrays(s, names: Sequence[str], n: int, capacity: int) -> dict[str, np.ndarray]:
+    """Arrays of solver `s` over the pool's `capacity` rows, NaN past the `n` active particles; names the
+    structure does not hold (F in an all-water scene, ...) are left out."""
+    out = {}
+    for name in names:
+        if name == "stress":
+            s.particle_stress()
+            f = s.stress_out
+        elif name in PARTICLE_ARRAYS:
+            f = getattr(s, name)
+        else:
+            raise KeyError(name)
+        if f is None:
+            continue
+        a = f.to_numpy()[:capacity].astype(np.float64)
+        a[n:] = np.nan
+        out[name] = a
+    return out
+
+
+def static_particle_data(s, n: int, capacity: int) -> dict[str, np.ndarray]:
+    """Per-particle material kind, object id, mass (kg), volume and birth time (s; NaN if unborn)."""
+    birth = s.birth.to_numpy()[:capacity].astype(np.float64)
+    birth[n:] = np.nan
+    mass = s.mass.to_numpy()[:capacity].astype(np.float64)
+    mass[n:] = np.nan
+    return {"kind": s.kind.to_numpy()[:capacity], "object": s.obj.to_numpy()[:capacity], "mass": mass,
+            "volume": s.vol.to_numpy()[:capacity].astype(np.float64), "birth": birth}

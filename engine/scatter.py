@@ -1,0 +1,90 @@
+"""The CPU scatter schedule: particles binned on the device into slabs of SLAB_WIDTH grid nodes along the
+axis of largest extent; slabs of one parity never write the same grid node, so P2G scatters every other
+slab in parallel, each slab serially by one thread, without atomics.
+
+`Scatter(solver)` holds the binning fields; `build(stencil_base)` compiles the re-binning kernel and
+returns the coloured P2G loop. Particles not yet binned (emitted since) are scattered with atomic adds.
+"""
+
+
+import taichi as ti
+
+SLAB_WIDTH = 8  # grid nodes per slab of the colored (lock-free) scatter
+
+
+def slab_budget(stencil: int) -> int:
+    """Cells a particle may travel after binning before slabs of one colour could write the same node."""
+    return (SLAB_WIDTH - stencil + 1) // 2
+
+
+class Scatter:
+    """Slab fields of one solver and the kernels that fill and use them."""
+
+    def __init__(self, s):
+        self.s = s
+        cap = s.sz.capacity
+        self.n_slabs = 2 * ((max(s.sz.grid) // SLAB_WIDTH + 3) // 2)  # even: two colours of equal count
+        self.order = ti.field(ti.i32, cap)  # particle indices sorted by slab
+        self.key = ti.field(ti.i32, cap)  # each particle's slab while binning
+        self.slab_start = ti.field(ti.i32, self.n_slabs + 1)
+        self.cursor = ti.field(ti.i32, self.n_slabs)
+        self.n_binned = ti.field(ti.i32, ())
+        self.extent = ti.Vector.field(s.st.dim, float, 2)  # lowest and highest particle position
+
+    def build(self, stencil_base, p2g_particle):
+        """Compile `self.rebin` (a kernel) and return the coloured P2G loop, a ti.func(dt, dx, D_inv)."""
+        s, dim = self.s, self.s.st.dim
+        x, n_active = s.x, s.n_active
+        extent = self.extent
+        order, key, slab_start, cursor, n_binned, n_slabs = (self.order, self.key, self.slab_start, self.cursor,
+                                                              self.n_binned, self.n_slabs)
+
+        @ti.kernel
+        def rebin():
+            """Sort the active particles into slabs along the axis of their largest extent (stable: within a
+            slab by index), so the binning, and with it the order of the scatter's sums, is deterministic."""
+            n = n_active[None]
+            extent[0] = ti.Vector([1e30] * dim)
+            extent[1] = ti.Vector([-1e30] * dim)
+            for p in range(n):
+                ti.atomic_min(extent[0], x[p])
+                ti.atomic_max(extent[1], x[p])
+            span = extent[1] - extent[0]
+            axis, widest = 0, span[0]
+            for d in ti.static(range(1, dim)):
+                if span[d] > widest:
+                    axis, widest = d, span[d]
+            for k in range(n_slabs):
+                cursor[k] = 0
+            for p in range(n):
+                base, fx = stencil_base(x[p])
+                k = 0
+                for d in ti.static(range(dim)):
+                    if d == axis:
+                        k = base[d] // SLAB_WIDTH
+                key[p] = k
+                ti.atomic_add(cursor[k], 1)
+            slab_start[0] = 0
+            ti.loop_config(serialize=True)
+            for k in range(n_slabs):
+                slab_start[k + 1] = slab_start[k] + cursor[k]
+                cursor[k] = slab_start[k]
+            ti.loop_config(serialize=True)
+            for p in range(n):
+                k = key[p]
+                order[cursor[k]] = p
+                cursor[k] += 1
+            n_binned[None] = n
+
+        self.rebin = rebin
+
+        @ti.func
+        def p2g_colored(dt, dx, D_inv):
+            for color in ti.static(range(2)):
+                ti.loop_config(block_dim=1)
+                for k in range(n_slabs // 2):  # every other slab in parallel, each slab serially
+                    sl = 2 * k + color
+                    for j in range(slab_start[sl], slab_start[sl + 1]):
+                        p2g_particle(order[j], dt, dx, D_inv, False)
+
+        return p2g_colored

@@ -1,0 +1,48 @@
+"""A simulation's checkpoint state: everything that changes while stepping, so that restoring it on a
+Simulation built from the same scene continues bit for bit (particle fields, the scatter binning, the
+host-side stepping state)."""
+
+import numpy as np
+
+from .materials import AUX_STATES
+
+STATE_FIELDS = ("x", "v", "C", "F", "J", *AUX_STATES, "plastic_work", "mass", "vol", "obj", "kind", "birth",
+                "order", "slab_start", "n_active", "n_binned")
+STATE_SCALARS = ("t", "step_count", "_injected", "_last_dt", "_travel", "_n_binned", "_n_active",
+                 "_energy_scale")
+
+
+def take_state(sim) -> dict[str, np.ndarray]:
+    """The state as numpy arrays and scalars (names prefixed `field.`, `host.`, `initial.`)."""
+    s = sim.solver
+    out: dict[str, np.ndarray] = {}
+    for name in STATE_FIELDS:
+        f = getattr(s, name, None)
+        if f is not None:
+            out[f"field.{name}"] = f.to_numpy()
+    for name in STATE_SCALARS:
+        out[f"host.{name}"] = np.asarray(getattr(sim, name, 0))
+    out["host._maxima"] = np.asarray(sim._maxima, dtype=np.float64)
+    out["host._emitted"] = np.asarray(sim._emitted, dtype=np.int64)
+    for k, v in sim.initial_diagnostics.items():
+        out[f"initial.{k}"] = np.asarray(v)
+    return out
+
+
+def restore_state(sim, state: dict[str, np.ndarray]) -> None:
+    """Put back a `take_state` of a Simulation of the same scene (same fields and sizes)."""
+    s = sim.solver
+    for name in STATE_FIELDS:
+        f = getattr(s, name, None)
+        key = f"field.{name}"
+        if f is None:
+            continue
+        if key not in state or tuple(state[key].shape) != tuple(f.to_numpy().shape):
+            raise ValueError(f"checkpoint: field {name} missing or of another shape (not this scene?)")
+        f.from_numpy(np.asarray(state[key]))
+    for name in STATE_SCALARS:
+        setattr(sim, name, np.asarray(state[f"host.{name}"]).item())
+    sim._maxima = np.asarray(state["host._maxima"], dtype=np.float64).copy()
+    sim._emitted = [int(n) for n in np.asarray(state["host._emitted"]).reshape(-1)]
+    sim.initial_diagnostics = {k.split(".", 1)[1]: (v.item() if v.ndim == 0 else v.copy())
+                               for k, v in state.items() if k.startswith("initial.")}

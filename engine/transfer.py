@@ -1,0 +1,251 @@
+"""MLS-MPM transfers of one solver: B-spline weights, the stencil, P2G, grid update with walls, G2P.
+
+`build_transfer(solver, constitutive)` returns the Taichi functions the substep kernel is assembled from
+(`engine.substep`). Walls act on the grid nodes at and beyond each box face (`update_node`), or, with
+image walls, as mirror images folded onto the nodes inside (`fold_node`, `wall_read`); particles never
+leave through a face (`held_by_faces`).
+"""
+
+
+from types import SimpleNamespace
+
+import taichi as ti
+
+from .settings import WALL_TYPES
+
+WALL_STICKY, WALL_SLIP, WALL_SEPARATE = WALL_TYPES["sticky"], WALL_TYPES["slip"], WALL_TYPES["separate"]
+
+
+def weights_func(quadratic: bool):
+    """The B-spline weights along every axis at fractional stencil offsets fx (quadratic: 3, cubic: 4)."""
+
+    @ti.func
+    def quadratic_weights(fx):
+        return [0.5 * (1.5 - fx) ** 2, 0.75 - (fx - 1.0) ** 2, 0.5 * (fx - 0.5) ** 2]
+
+    @ti.func
+    def cubic_weights(fx):
+        r1 = fx - 1.0
+        r2 = 2.0 - fx
+        return [(2.0 - fx) ** 3 / 6.0, 0.5 * r1**3 - r1**2 + 2.0 / 3.0,
+                0.5 * r2**3 - r2**2 + 2.0 / 3.0, (fx - 1.0) ** 3 / 6.0]
+
+    return quadratic_weights if quadratic else cubic_weights
+
+
+def stencil_base_func(s):
+    """The one stencil-base function (used by P2G, G2P and the scatter's binning): the lowest grid node of
+    a position's stencil, kept inside the grid, and the position's offset from it in cells."""
+    S, shift = s.st.stencil, (0.5 if s.st.kernel == "quadratic" else 1.0)
+    origin, dxf, grid_n = s.origin, s.dx, s.grid_n
+
+    @ti.func
+    def stencil_base(xp):
+        Xp = (xp - origin[None]) / dxf[None]
+        base = ti.cast(ti.floor(Xp - shift), ti.i32)
+        base = ti.max(ti.min(base, grid_n[None] - S), 0)  # never index outside the grid
+        return base, Xp - ti.cast(base, float)
+
+    return stencil_base
+
+
+def box_node_func(dim: int):
+    """Node i of the box that starts at `lo` and spans `ext` nodes (the last axis fastest), and the node
+    count of a box: one grid loop for 2D and 3D, `for i in range(box_size(ext)): f(box_node(i, lo, ext))`."""
+
+    @ti.func
+    def box_node(i, lo, ext):
+        node = lo
+        r = i
+        for k in ti.static(range(dim)):
+            d = dim - 1 - k
+            node[d] = lo[d] + r % ext[d]
+            r //= ext[d]
+        return node
+
+    @ti.func
+    def box_size(ext):
+        n = 1
+        for d in ti.static(range(dim)):
+            n *= ext[d]
+        return n
+
+    return box_node, box_size
+
+
+def build_transfer(s, constitutive) -> SimpleNamespace:  # noqa: C901 - the transfer functions of one solver
+    """The transfer functions of solver `s`; `constitutive(p, dt)` updates a particle's deformation and
+    returns its Kirchhoff stress and squared wave speed."""
+    st = s.st
+    dim, S = st.dim, st.stencil
+    quadratic = st.kernel == "quadratic"
+    apic, flip, images = st.transfer == "apic", st.transfer == "flip", st.wall_images
+    weights = weights_func(quadratic)
+    stencil_base = stencil_base_func(s)
+    x, v, C, mass, vol = s.x, s.v, s.C, s.mass, s.vol
+    grid_v, grid_m, grid_v0, grid_n = s.grid_v, s.grid_m, s.grid_v0, s.grid_n
+    wall_type, wall_mu, gravity, upper, pad = s.wall_type, s.wall_mu, s.gravity, s.upper, s.pad
+    max_c, flip_ratio = s.max_c, s.flip_ratio
+
+    @ti.func
+    def stencil_of(p):
+        base, fx = stencil_base(x[p])
+        return base, fx, weights(fx)
+
+    # ---------------------------------------------------------------- walls
+    @ti.func
+    def mirror_of(node, d: ti.template()):
+        """(side, mirror index along d) of a node beyond a sticky or slip wall on axis d, else (-1, node[d]):
+        the node 2 f - i, reflected about the face node f."""
+        lo_node, hi_node = pad[None], grid_n[None][d] - 2 - pad[None]
+        side, m = -1, node[d]
+        if node[d] < lo_node and wall_type[2 * d] != WALL_SEPARATE:
+            side, m = 2 * d, 2 * lo_node - node[d]
+        elif node[d] > hi_node and wall_type[2 * d + 1] != WALL_SEPARATE:
+            side, m = 2 * d + 1, 2 * hi_node - node[d]
+        return side, m
+
+    @ti.func
+    def image(vec, side, d: ti.template()):
+        """The wall image of a vector: odd for sticky walls, normal component odd for slip walls."""
+        out = -vec
+        if wall_type[side] == WALL_SLIP:
+            out = vec
+            out[d] = -vec[d]
+        return out
+
+    @ti.func
+    def wall_read(field: ti.template(), node):
+        """field[node], or with image walls the image of its mirror node when node lies beyond a wall."""
+        g = field[node]
+        if ti.static(images):
+            mn = node
+            sides = ti.Vector([-1] * dim)
+            for d in ti.static(range(dim)):  # corners: reflected about every wall they lie beyond
+                side, m = mirror_of(mn, d)
+                sides[d] = side
+                mn[d] = m
+            g = field[mn]
+            for d in ti.static(range(dim)):
+                if sides[d] >= 0:
+                    g = image(g, sides[d], d)
+        return g
+
+    @ti.func
+    def fold_node(node, d: ti.template(), dt):
+        """Image walls: add the image of a wall node's mass and momentum (with its gravity impulse mirrored
+        too) to its mirror node, so that the nodes inside see the body and its mirror image."""
+        side, m = mirror_of(node, d)
+        if side >= 0 and grid_m[node] > 0:
+            mn = node
+            mn[d] = m
+            impulse = dt * grid_m[node] * gravity[None]
+            grid_v[mn] += image(grid_v[node] + impulse, side, d) - impulse
+            grid_m[mn] += grid_m[node]
+
+    @ti.func
+    def wall_velocity(v_node, node):
+        """The node velocity after the walls. Node pad is x = 0 and node pad + cells is x = size: the nodes
+        on and beyond a face are wall nodes. Sticky stops them, slip removes their normal velocity, separate
+        only the part into the wall (vn < 0), so a body bounces and lifts off but does not sink in."""
+        gv = v_node
+        for d in ti.static(range(dim)):
+            side = -1
+            if node[d] <= pad[None]:
+                side = 2 * d
+            elif node[d] >= grid_n[None][d] - 2 - pad[None]:
+                side = 2 * d + 1
+            if side >= 0:
+                vn = gv[d] * ti.select(side % 2 == 0, 1.0, -1.0)  # along the inward normal
+                t = wall_type[side]
+                if t == WALL_STICKY:
+                    gv = ti.zero(gv)
+                elif t == WALL_SLIP or vn < 0:
+                    gvt = gv
+                    gvt[d] = 0.0
+                    mu = wall_mu[side]
+                    if mu > 0 and vn < 0:
+                        gvt *= ti.max(0.0, 1.0 - mu * (-vn) / (gvt.norm() + 1e-30))
+                    gv = gvt
+        return gv
+
+    @ti.func
+    def held_by_faces(xp, vp, dt):
+        """The particle's velocity with the part that would carry it out through a box face removed: it
+        stops at the face (or where it is, if already beyond), and nothing holds it from moving back in."""
+        out = vp
+        for d in ti.static(range(dim)):
+            if vp[d] < 0:
+                out[d] = ti.max(vp[d], ti.min(0.0, -xp[d] / dt))
+            elif vp[d] > 0:
+                out[d] = ti.min(vp[d], ti.max(0.0, (upper[None][d] - xp[d]) / dt))
+        return out
+
+    # ---------------------------------------------------------------- grid
+    @ti.func
+    def clear_node(node):
+        grid_v[node] = ti.zero(grid_v[node])
+        grid_m[node] = 0.0
+
+    @ti.func
+    def update_node(node, dt):
+        """Momentum to velocity, gravity, walls."""
+        if grid_m[node] > 0:
+            gv = grid_v[node] / grid_m[node]
+            if ti.static(flip):
+                grid_v0[node] = gv
+            grid_v[node] = wall_velocity(gv + dt * gravity[None], node)
+
+    # ---------------------------------------------------------------- particles
+    @ti.func
+    def p2g_particle(p, dt, dx, D_inv, atomic: ti.template()):
+        base, fx, w = stencil_of(p)
+        tau, c2 = constitutive(p, dt)
+        ti.atomic_max(max_c[None], c2)
+        affine = (-dt * vol[p] * D_inv) * tau
+        if ti.static(apic):
+            affine += mass[p] * C[p]
+        mv = mass[p] * v[p]
+        for offset in ti.static(ti.grouped(ti.ndrange(*((S,) * dim)))):
+            wt = 1.0
+            for d in ti.static(range(dim)):
+                wt *= w[offset[d]][d]
+            node = base + offset
+            dmv = wt * (mv + affine @ ((offset - fx) * dx))
+            if ti.static(atomic):
+                grid_v[node] += dmv
+                grid_m[node] += wt * mass[p]
+            else:
+                grid_v[node] = grid_v[node] + dmv
+                grid_m[node] = grid_m[node] + wt * mass[p]
+
+    @ti.func
+    def g2p_particle(p, dt, dx, D_inv):
+        """Grid to particle and advection; returns (|v|^2, |C|^2) of the particle's new state."""
+        base, fx, w = stencil_of(p)
+        new_v = ti.zero(v[p])
+        dv = ti.zero(v[p])
+        new_C = ti.zero(C[p])
+        for offset in ti.static(ti.grouped(ti.ndrange(*((S,) * dim)))):
+            wt = 1.0
+            for d in ti.static(range(dim)):
+                wt *= w[offset[d]][d]
+            g = wall_read(grid_v, base + offset)
+            new_v += wt * g
+            new_C += (D_inv * wt) * g.outer_product((offset - fx) * dx)
+            if ti.static(flip):
+                dv += wt * (g - wall_read(grid_v0, base + offset))
+        new_v = held_by_faces(x[p], new_v, dt)
+        x[p] += dt * new_v
+        if ti.static(flip):
+            r = flip_ratio[None]
+            new_v = held_by_faces(x[p], r * (v[p] + dv) + (1.0 - r) * new_v, dt)
+        v[p] = new_v
+        C[p] = new_C
+        return new_v.norm_sqr(), new_C.norm_sqr()
+
+    box_node, box_size = box_node_func(dim)
+    return SimpleNamespace(box_node=box_node, box_size=box_size, stencil_base=stencil_base, stencil_of=stencil_of,
+                           clear_node=clear_node,
+                           update_node=update_node, fold_node=fold_node, p2g_particle=p2g_particle,
+                           g2p_particle=g2p_particle)

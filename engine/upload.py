@@ -1,0 +1,55 @@
+"""A simulation's initial state into its solver's fields: particles, parameter rows, grid, walls, gravity."""
+
+import numpy as np
+
+
+def upload(sim) -> tuple[np.ndarray, int]:
+    """Reset `sim.solver` and load `sim`'s objects, emitters' parameter rows and settings into it.
+
+    Returns the host copy of the squared maxima (wave speed, particle speed, |grad v|) the first time step
+    is chosen from, and the number of active particles."""
+    s, dim, dom = sim.solver, sim.domain.dim, sim.domain
+    fdt = np.float64 if sim.numerics.precision == "f64" else np.float32
+    n0 = sim.n_initial
+    xs = np.zeros((max(n0, 1), dim), fdt)
+    vs = np.zeros_like(xs)
+    ms = np.zeros(max(n0, 1), fdt)
+    vols = np.zeros_like(ms)
+    objs = np.zeros(max(n0, 1), np.int32)
+    kinds = np.zeros_like(objs)
+    js = np.ones_like(ms)
+    i = 0
+    params = np.zeros((s.sz.n_objects, s.obj_param.n), dtype=np.float64)
+    for o_id, o in enumerate(sim.objects):
+        sl = slice(i, i + o.n)
+        xs[sl], vs[sl] = o.positions, o.velocities
+        pv = sim.particle_volume(o)
+        if o.J is not None:  # compressed start: reference volume = current share / J
+            js[sl] = o.J
+            pv = pv / o.J
+        vols[sl], ms[sl] = pv, pv * o.material.density
+        objs[sl], kinds[sl] = o_id, int(o.material.kind)
+        row = o.material.row()  # each material's own columns; the rest of the table row unused
+        params[o_id, :len(row)] = row
+        i += o.n
+    for k, e in enumerate(sim.emitters):
+        row = e.material.row()
+        params[len(sim.objects) + k, :len(row)] = row
+    s.reset()
+    s.obj_param.from_numpy(params.astype(fdt))
+    s.load(xs, vs, ms, vols, objs, kinds, js, n0)
+    s.grid_n[None] = list(sim.grid_shape)
+    s.n_obj[None] = sim.n_objects
+    codes, mus = sim.walls.table(dim)
+    s.wall_type.from_numpy(np.asarray(codes, np.int32))
+    s.wall_mu.from_numpy(np.asarray(mus, fdt))
+    s.gravity[None] = sim.gravity.tolist()
+    s.origin[None] = [-dom.padding * dom.dx] * dim
+    s.upper[None] = list(dom.size)
+    s.dx[None] = dom.dx
+    s.pad[None] = dom.padding
+    s.flip_ratio[None] = sim.numerics.flip_ratio
+    v2 = max([float(np.max(np.sum(o.velocities**2, axis=1))) for o in sim.objects]
+             + [e.speed**2 for e in sim.emitters])
+    c0 = max(m.material.p_wave_speed() for m in [*sim.objects, *sim.emitters])
+    return np.array([c0**2, v2, 0.0]), n0
