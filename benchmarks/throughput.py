@@ -1,16 +1,25 @@
-"""Throughput of the engine against Taichi's own MPM examples, measured in the same invocation.
+"""Throughput of the engine against Taichi's own MPM examples, per CPU thread count, in one invocation.
 
-Each measurement runs in its own process (one Taichi runtime per process) with the same CPU thread
-count; reference and engine runs alternate, and the median of the repeats is reported. Rows:
+Each measurement runs in its own process (one Taichi runtime per process) with the given CPU thread
+count; reference, engine (and, with --baseline, the engine of another checkout) runs alternate, and the
+median of the repeats is reported. Rows:
 
 - mixed:  mpm128's scene (water, jelly, snow blocks; 9,000 particles; 128^2 grid; fixed dt 1e-4)
 - water:  the same 9,000 particles all water, against the same mpm128 kernel (all-water reset)
 - 3d:     mpm3d's scene (8,192 particles, 32^3 grid, dt 4e-4)
 - scale-Q: mpm128 at quality Q (9e3 Q^2 particles, 128 Q grid, dt 1e-4 / Q) for the cost growth
+- cube:   a compact 3D body (0.25 m fixed-corotated cube, E = 1e5 Pa, 15,625 particles, 64^3 grid,
+          fixed dt 2e-4 s, f32; the scene shared with the Genesis comparison); engine only
 
-Metric: particle-substeps per second (taichi_benchmark's). The last line printed is one JSON object.
+Metric: particle-substeps per second (taichi_benchmark's). Per row and thread count the table gives the
+rates, the engine's speed-up over its own 1-thread rate, and CPU time over wall time of the timed
+substeps (how many cores were really busy); `startup` is the engine's seconds from process start to the
+end of its first substep (compilation or cache load included). The load average is printed before and
+after: on a loaded machine the thread scaling cannot show. The last line printed is one JSON object.
 
-    python benchmarks/throughput.py --threads 1 2 --repeats 3
+    python benchmarks/throughput.py                                   # every row, 1 and 2 threads, 3 repeats
+    python benchmarks/throughput.py --rows cube 3d --threads 1 2 4 --repeats 5
+    python benchmarks/throughput.py --engine-only --baseline /path/to/other/checkout   # before/after
 """
 
 from __future__ import annotations
@@ -24,9 +33,12 @@ import sys
 import time
 from pathlib import Path
 
+START = time.perf_counter()
+
 ROWS = {"mixed": dict(example="mpm128.py", quality=1), "water": dict(example="mpm128.py", quality=1),
         "3d": dict(example="mpm3d.py"), "scale-1": dict(example="mpm128.py", quality=1),
-        "scale-3": dict(example="mpm128.py", quality=3), "scale-10": dict(example="mpm128.py", quality=10)}
+        "scale-3": dict(example="mpm128.py", quality=3), "scale-10": dict(example="mpm128.py", quality=10),
+        "cube": dict(example=None)}
 PAD = 3  # both examples apply walls on the 3 outermost grid nodes
 
 
@@ -66,11 +78,16 @@ def run_reference(row: str, threads: int, substeps: int) -> dict:
     for _ in range(20):
         ns["substep"]()
     ti.sync()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for _ in range(substeps):
         ns["substep"]()
     ti.sync()
-    return {"n": n, "rate": n * substeps / (time.perf_counter() - t0)}
+    return timed(n, substeps, t0, c0)
+
+
+def timed(n: int, substeps: int, t0: float, c0: float) -> dict:
+    wall = time.perf_counter() - t0
+    return {"n": n, "rate": n * substeps / wall, "cpu_wall": (time.process_time() - c0) / wall}
 
 
 # ---------------------------------------------------------------- this engine
@@ -111,69 +128,129 @@ def mpm3d_scene():
         (0.0, -9.8, 0.0), 4e-4
 
 
+def cube_scene():
+    import numpy as np
+
+    from engine import Domain, Elastic, ParticleSet
+
+    side, n_side = 0.25, 25
+    g = (np.arange(n_side) + 0.5) / n_side * side
+    pos = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3) + [0.375, 0.2, 0.375]
+    domain = Domain(dim=3, size=(1.0, 1.0, 1.0), n_grid=64)
+    return domain, [ParticleSet("cube", pos, Elastic(E=1e5, nu=0.2, density=1000.0), volume=side**3)], \
+        (0.0, -9.81, 0.0), 2e-4
+
+
 def run_engine(row: str, threads: int, substeps: int) -> dict:
     from engine import Simulation, TimeStepping, Walls
 
     spec = ROWS[row]
-    if spec["example"] == "mpm3d.py":
+    if row == "cube":
+        domain, objects, gravity, dt = cube_scene()
+    elif spec["example"] == "mpm3d.py":
         domain, objects, gravity, dt = mpm3d_scene()
     else:
         domain, objects, gravity, dt = mpm128_scene(spec["quality"], all_water=row == "water")
+    mass_model = "consistent" if row == "cube" else "legacy"
     sim = Simulation(domain, objects, walls=Walls.all("separate"), time=TimeStepping(fixed_dt=dt),
-                     gravity=gravity, mass_model="legacy", threads=threads)
-    sim.advance(20 * dt)
+                     gravity=gravity, mass_model=mass_model, threads=threads)
+    sim.advance(dt)
     import taichi as ti
 
     ti.sync()
-    t_start = sim.t
-    t0 = time.perf_counter()
-    sim.advance(t_start + substeps * dt)
+    startup = time.perf_counter() - START
+    sim.advance(20 * dt)
     ti.sync()
-    elapsed = time.perf_counter() - t0
-    return {"n": sim.n_active, "rate": sim.n_active * (sim.step_count - 20) / elapsed}
+    steps0 = sim.step_count
+    t0, c0 = time.perf_counter(), time.process_time()
+    sim.advance(sim.t + substeps * dt)
+    ti.sync()
+    return dict(timed(sim.n_active, sim.step_count - steps0, t0, c0), startup=startup)
 
 
 # ---------------------------------------------------------------- driver
-def measure(kind: str, row: str, threads: int, substeps: int) -> dict:
+def use_checkout(tree: str) -> None:
+    """Import `engine` from another checkout (ahead of this one's editable install)."""
+    sys.meta_path[:] = [f for f in sys.meta_path if "editable" not in str(getattr(f, "__module__", "")).lower()
+                        and "editable" not in str(getattr(f, "__name__", "")).lower()]
+    sys.path.insert(0, str(Path(tree).resolve()))
+
+
+def measure(kind: str, row: str, threads: int, substeps: int, tree: str | None = None) -> dict:
+    tree = str(Path(tree or Path(__file__).resolve().parents[1]).resolve())  # default: this checkout
     cmd = [sys.executable, __file__, "--worker", kind, "--row", row, "--threads", str(threads),
-           "--substeps", str(substeps)]
-    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
-    out = subprocess.run(cmd, capture_output=True, text=True, env=env, check=False)
+           "--substeps", str(substeps), "--tree", tree]
+    out = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if out.returncode != 0:
         raise RuntimeError(f"{kind} {row} failed:\n{out.stderr[-2000:]}")
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+def median(runs: list[dict], key: str) -> float | None:
+    return statistics.median(r[key] for r in runs) if runs else None
+
+
+def fmt(x: float | None, spec: str = ".3e") -> str:
+    return "-" if x is None else format(x, spec)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--rows", nargs="+", default=list(ROWS), choices=list(ROWS))
-    ap.add_argument("--threads", nargs="+", type=int, default=[2, 1])
-    ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--substeps", type=int, default=400)
-    ap.add_argument("--worker", choices=["reference", "engine"])
-    ap.add_argument("--row", choices=list(ROWS))
+    ap.add_argument("--rows", nargs="+", default=list(ROWS), choices=list(ROWS), help="rows to measure")
+    ap.add_argument("--threads", nargs="+", type=int, default=[1, 2], help="CPU thread counts (default 1 2)")
+    ap.add_argument("--repeats", type=int, default=3, help="runs per row, thread count and side (median)")
+    ap.add_argument("--substeps", type=int, default=400, help="timed substeps (divided by quality^2)")
+    ap.add_argument("--engine-only", action="store_true", help="skip Taichi's examples")
+    ap.add_argument("--baseline", metavar="CHECKOUT", help="also time the engine of another checkout "
+                    "(e.g. a git worktree of main), alternating, and report new / baseline")
+    ap.add_argument("--worker", choices=["reference", "engine"], help=argparse.SUPPRESS)
+    ap.add_argument("--row", choices=list(ROWS), help=argparse.SUPPRESS)
+    ap.add_argument("--tree", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.worker:
+        if args.tree:
+            use_checkout(args.tree)
         fn = run_reference if args.worker == "reference" else run_engine
         print(json.dumps(fn(args.row, args.threads[0], args.substeps)))
         return 0
-    results = []
-    print(f"{'row':<10} {'threads':>7} {'particles':>10} {'taichi example':>16} {'engine':>14} {'ratio':>6}")
+    load_before = os.getloadavg()
+    print(f"load average before: {load_before[0]:.2f} {load_before[1]:.2f} {load_before[2]:.2f}  "
+          f"({os.cpu_count()} cores)")
+    print(f"{'row':<9} {'threads':>7} {'particles':>9} {'taichi':>10} {'engine':>10} {'ratio':>6} "
+          f"{'speedup':>7} {'cpu/wall':>8} {'startup':>7}"
+          + (f" {'baseline':>10} {'new/base':>8}" if args.baseline else ""))
+    results, one_thread = [], {}
     for row in args.rows:
         steps = max(20, args.substeps // ROWS[row].get("quality", 1) ** 2)
+        with_ref = ROWS[row]["example"] is not None and not args.engine_only
         for threads in args.threads:
-            ref, ours = [], []
-            for _ in range(args.repeats):  # alternate so drifts in machine load hit both alike
-                ref.append(measure("reference", row, threads, steps))
+            ref, ours, base = [], [], []
+            for _ in range(args.repeats):  # alternate so drifts in machine load hit every side alike
+                if with_ref:
+                    ref.append(measure("reference", row, threads, steps))
                 ours.append(measure("engine", row, threads, steps))
-            r_ref = statistics.median(r["rate"] for r in ref)
-            r_ours = statistics.median(r["rate"] for r in ours)
+                if args.baseline:
+                    base.append(measure("engine", row, threads, steps, tree=args.baseline))
+            r_ref, r_ours, r_base = median(ref, "rate"), median(ours, "rate"), median(base, "rate")
+            if threads == 1:
+                one_thread[row] = r_ours
+            speedup = r_ours / one_thread[row] if one_thread.get(row) else None
             res = {"row": row, "threads": threads, "particles": ours[0]["n"], "reference_rate": r_ref,
-                   "engine_rate": r_ours, "ratio": r_ours / r_ref}
+                   "engine_rate": r_ours, "ratio": r_ours / r_ref if r_ref else None, "speedup_vs_1": speedup,
+                   "engine_cpu_wall": median(ours, "cpu_wall"), "reference_cpu_wall": median(ref, "cpu_wall"),
+                   "startup_s": median(ours, "startup"), "baseline_rate": r_base,
+                   "new_over_baseline": r_ours / r_base if r_base else None}
             results.append(res)
-            print(f"{row:<10} {threads:>7} {ours[0]['n']:>10} {r_ref:>16.3e} {r_ours:>14.3e} {r_ours / r_ref:>6.2f}",
-                  flush=True)
-    print(json.dumps({"unit": "particle-substeps/s", "rows": results}))
+            line = (f"{row:<9} {threads:>7} {ours[0]['n']:>9} {fmt(r_ref):>10} {fmt(r_ours):>10} "
+                    f"{fmt(res['ratio'], '.2f'):>6} {fmt(speedup, '.2f'):>7} {fmt(res['engine_cpu_wall'], '.2f'):>8} "
+                    f"{fmt(res['startup_s'], '.1f'):>7}")
+            if args.baseline:
+                line += f" {fmt(r_base):>10} {fmt(res['new_over_baseline'], '.2f'):>8}"
+            print(line, flush=True)
+    load_after = os.getloadavg()
+    print(f"load average after: {load_after[0]:.2f} {load_after[1]:.2f} {load_after[2]:.2f}")
+    print(json.dumps({"unit": "particle-substeps/s", "load_before": load_before, "load_after": load_after,
+                      "cores": os.cpu_count(), "rows": results}))
     return 0
 
 

@@ -7,7 +7,8 @@
 # Taichi's mpm128 example setting: n_grid 128, fixed dt 1e-4 s, quadratic B-splines, APIC (MLS-MPM).
 #
 # A `case` axis zips the scene description, gravity, walls, time and objects of the two cases (scenes as in
-# configs/verification/fixed_end_bar.yaml and dam_break.yaml); `cfl` then sets time.cfl inside the case's time.
+# configs/verification/fixed_end_bar.yaml and dam_break.yaml: the dam break with free-slip walls, a
+# hydrostatic start and water without tension); `cfl` then sets time.cfl inside the case's time.
 name: speed_vs_error
 description: "speed against error: bar and dam break over n_grid x kernel x transfer x cfl"
 scene:
@@ -29,7 +30,7 @@ sweep:
   - alias: walls
     path: walls
     zip: case
-    values: [{default: {type: separate}, left: {type: sticky}}, {default: {type: separate}}]
+    values: [{default: {type: separate}, left: {type: sticky}}, {default: {type: slip}}]
   - alias: time
     path: time
     zip: case
@@ -41,7 +42,7 @@ sweep:
       - {bar: {shape: {type: box, size: [0.75, 0.125]}, position: [0.375, 0.25], sampling: {ppc: 4, seed: 1},
                material: {type: elastic, E: 1.0e4, nu: 0.0, density: 1000}, velocity: [0.05, 0.0]}}
       - {water: {shape: {type: box, size: [0.2, 0.4]}, position: [0.1, 0.2], sampling: {ppc: 4, seed: 1},
-                 material: {type: water, bulk_modulus: 1.0e6, density: 1000}}}
+                 hydrostatic: true, material: {type: water, bulk_modulus: 1.0e6, density: 1000, tension: false}}}
   - {alias: n_grid, path: domain.n_grid, values: [32, 64, 128]}
   - {alias: kernel, path: numerics.kernel, values: [quadratic, cubic]}
   - {alias: transfer, path: numerics.transfer, values: [apic, pic]}

@@ -97,6 +97,7 @@ class Simulation:
         self.solver = get_solver(self.structure, Sizes(capacity=capacity, grid=grid, n_objects=n_obj))
         self.capacity, self.n_initial = capacity, n0
         self._maxima, self._n_active = upload(self)
+        self._maxima_out = np.zeros(3, self._maxima_dtype())  # the substep's squared maxima, written by it
         self.t, self.step_count = 0.0, 0
         self._emitted = [0] * len(self.emitters)
         self._stats = StepStats()
@@ -130,6 +131,9 @@ class Simulation:
         if stop is None:
             raise ValueError(f"{e.name}: an emitter without stop time needs emitter_duration or capacity")
         return int(math.ceil(e.rate * max(stop - e.start, 0.0))) + 16
+
+    def _maxima_dtype(self) -> type:
+        return np.float64 if self.numerics.precision == "f64" else np.float32
 
     def particle_volume(self, obj: ParticleSet) -> float:
         if self.mass_model == "legacy":
@@ -210,7 +214,8 @@ class Simulation:
             if self.emitters:
                 self._emit(dt)
             self._maybe_rebin(v, dt)
-            self._maxima = s.substep(dt).to_numpy()
+            s.substep(dt, self._maxima_out)
+            self._maxima = self._maxima_out
             if not s.stepped:  # a fresh solver's first substep compiled the kernel: not stepping time
                 s.stepped, t0 = True, time.perf_counter()
             self._last_dt = dt

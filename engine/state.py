@@ -22,7 +22,7 @@ def take_state(sim) -> dict[str, np.ndarray]:
             out[f"field.{name}"] = f.to_numpy()
     for name in STATE_SCALARS:
         out[f"host.{name}"] = np.asarray(getattr(sim, name, 0))
-    out["host._maxima"] = np.asarray(sim._maxima, dtype=np.float64)
+    out["host._maxima"] = np.array(sim._maxima, dtype=np.float64)  # a copy: the substep rewrites its buffer
     out["host._emitted"] = np.asarray(sim._emitted, dtype=np.int64)
     for k, v in sim.initial_diagnostics.items():
         out[f"initial.{k}"] = np.asarray(v)

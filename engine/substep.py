@@ -6,20 +6,39 @@ import taichi as ti
 
 def build_substep(s, tr, p2g_colored):
     """The substep kernel of solver `s` from its transfer functions `tr` and the coloured P2G loop (None:
-    atomic adds only). It returns the squared maxima of wave speed, particle speed and |grad v|."""
+    atomic adds only). It writes the squared maxima of wave speed, particle speed and |grad v| into
+    `maxima` (a host array of 3: read back without the cost of a kernel return value)."""
     dim, images = s.st.dim, s.st.wall_images
     D_inv_factor = 4.0 if s.st.kernel == "quadratic" else 3.0
     grid_n, dxf, n_active, n_binned = s.grid_n, s.dx, s.n_active, s.n_binned
     max_c, max_v, max_gradv = s.max_c, s.max_v, s.max_gradv
-    box_node, box_size = tr.box_node, tr.box_size
     colored = p2g_colored is not None
 
+    def folding(d):
+        @ti.func
+        def fold(node, dt):
+            tr.fold_node(node, d, dt)
+        return fold
+
+    @ti.func
+    def clear(node, dt):
+        tr.clear_node(node)
+
+    fold = [folding(d) for d in range(dim)]  # image walls: fold onto the mirrors, one axis after the other
+
+    @ti.func
+    def each_node(body: ti.template(), dt):
+        """body(node, dt) for every node of the real grid, in parallel (2D and 3D written once)."""
+        if ti.static(dim == 2):
+            for i, j in ti.ndrange(grid_n[None][0], grid_n[None][1]):
+                body(ti.Vector([i, j]), dt)
+        else:
+            for i, j, k in ti.ndrange(grid_n[None][0], grid_n[None][1], grid_n[None][2]):
+                body(ti.Vector([i, j, k]), dt)
+
     @ti.kernel
-    def substep(dt: float) -> ti.types.vector(3, float):
-        lo, ext = ti.Vector.zero(ti.i32, dim), grid_n[None]  # the grid region of this substep
-        n_nodes = box_size(ext)
-        for i in range(n_nodes):
-            tr.clear_node(box_node(i, lo, ext))
+    def substep(dt: float, maxima: ti.types.ndarray()):
+        each_node(clear, dt)
         dx = dxf[None]
         D_inv = D_inv_factor / (dx * dx)
         max_c[None] = 0.0
@@ -29,16 +48,16 @@ def build_substep(s, tr, p2g_colored):
             tr.p2g_particle(p, dt, dx, D_inv, True)
         if ti.static(images):  # fold the wall nodes onto their mirrors, one axis after the other
             for d in ti.static(range(dim)):
-                for i in range(n_nodes):
-                    tr.fold_node(box_node(i, lo, ext), d, dt)
-        for i in range(n_nodes):
-            tr.update_node(box_node(i, lo, ext), dt)
+                each_node(ti.static(fold[d]), dt)
+        each_node(tr.update_node, dt)
         max_v[None] = 0.0
         max_gradv[None] = 0.0
         for p in range(n_active[None]):
             v2, g2 = tr.g2p_particle(p, dt, dx, D_inv)
             ti.atomic_max(max_v[None], v2)
             ti.atomic_max(max_gradv[None], g2)
-        return ti.Vector([max_c[None], max_v[None], max_gradv[None]])
+        maxima[0] = max_c[None]
+        maxima[1] = max_v[None]
+        maxima[2] = max_gradv[None]
 
     return substep

@@ -49,30 +49,6 @@ def stencil_base_func(s):
     return stencil_base
 
 
-def box_node_func(dim: int):
-    """Node i of the box that starts at `lo` and spans `ext` nodes (the last axis fastest), and the node
-    count of a box: one grid loop for 2D and 3D, `for i in range(box_size(ext)): f(box_node(i, lo, ext))`."""
-
-    @ti.func
-    def box_node(i, lo, ext):
-        node = lo
-        r = i
-        for k in ti.static(range(dim)):
-            d = dim - 1 - k
-            node[d] = lo[d] + r % ext[d]
-            r //= ext[d]
-        return node
-
-    @ti.func
-    def box_size(ext):
-        n = 1
-        for d in ti.static(range(dim)):
-            n *= ext[d]
-        return n
-
-    return box_node, box_size
-
-
 def build_transfer(s, constitutive) -> SimpleNamespace:  # noqa: C901 - the transfer functions of one solver
     """The transfer functions of solver `s`; `constitutive(p, dt)` updates a particle's deformation and
     returns its Kirchhoff stress and squared wave speed."""
@@ -244,8 +220,7 @@ def build_transfer(s, constitutive) -> SimpleNamespace:  # noqa: C901 - the tran
         C[p] = new_C
         return new_v.norm_sqr(), new_C.norm_sqr()
 
-    box_node, box_size = box_node_func(dim)
-    return SimpleNamespace(box_node=box_node, box_size=box_size, stencil_base=stencil_base, stencil_of=stencil_of,
+    return SimpleNamespace(stencil_base=stencil_base, stencil_of=stencil_of,
                            clear_node=clear_node,
                            update_node=update_node, fold_node=fold_node, p2g_particle=p2g_particle,
                            g2p_particle=g2p_particle)
