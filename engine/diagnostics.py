@@ -73,6 +73,7 @@ class FramePass:
             hi = upper[None] + outside_margin * dxf[None]
             nb = (n + DIAG_BLOCK - 1) // DIAG_BLOCK
             dx = dxf[None]
+            ti.loop_config(block_dim=1)  # one task per block of particles (see engine.runtime.CPU_LOOPS)
             for b in range(nb):
                 acc = ti.Vector.zero(ti.f64, N_DIAG)
                 acc[DI["min_J"]] = 1e30

@@ -16,6 +16,18 @@ _STATE: dict = {}
 # than this is stale.
 STALE_LOCK_SECONDS = 30.0
 CACHE_LOCK = "ticache.lock"
+# How Taichi runs the engine's parallel loops on the CPU. Taichi 1.7's default pass
+# (make_cpu_multithreading_loop) cuts every parallel loop into one chunk per thread of at least 512
+# iterations, so a loop over fewer than 1,024 items ran on one thread: the coloured scatter (8-20 slabs
+# per colour) and the frame pass (one item per 256 particles) were serial whatever the thread count. Without
+# it each loop is cut into tasks of `block_dim` iterations that idle threads take in turn: 64 by default, 1
+# where a loop says so (slabs, particle blocks).
+CPU_LOOPS = dict(make_cpu_multithreading_loop=False, cpu_block_dim_adaptive=False, default_cpu_block_dim=64)
+# Taichi's offline-cache key holds cpu_max_num_threads, so every new thread count compiled every kernel again
+# (20-40 s per structure). The thread pool takes the requested count at init; after it, the compile config
+# carries this fixed value, which the compiled loops only use as an upper bound on the pool's threads (the
+# task sizes above do not depend on it), so every thread count loads the same cached kernels.
+CACHE_THREADS = 256
 
 
 def cache_dir() -> Path:
@@ -51,7 +63,7 @@ def init(arch: str = "cpu", threads: int | None = None, precision: str = "f32", 
     kwargs = dict(default_fp=ti.f64 if precision == "f64" else ti.f32, random_seed=seed,
                   offline_cache=offline_cache, log_level=ti.WARN)
     if arch == "cpu":
-        kwargs["arch"] = ti.cpu
+        kwargs.update(CPU_LOOPS, arch=ti.cpu)
         if threads:
             kwargs["cpu_max_num_threads"] = int(threads)
     elif arch in ("cuda", "gpu", "vulkan", "metal"):
@@ -61,8 +73,16 @@ def init(arch: str = "cpu", threads: int | None = None, precision: str = "f32", 
     if offline_cache:
         clear_stale_cache_lock()
     ti.init(**kwargs)
+    if arch == "cpu":
+        impl_runtime().prog.config().cpu_max_num_threads = CACHE_THREADS
     _STATE.update(want, threads=threads or os.cpu_count(), arch=arch)
     return dict(_STATE)
+
+
+def impl_runtime():
+    from taichi.lang import impl
+
+    return impl.get_runtime()
 
 
 def info() -> dict:
