@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from .emission import emitter_rates
-from .initial_state import hydrostatic_J, top_of
+from .initial_state import hydrostatic_J, lattice_top, top_of
 from .materials import make as make_material
 from .names import SIDES
 from .schema import color_int
@@ -35,12 +35,16 @@ def initial_velocities(spec: Any, name: str, x: np.ndarray) -> np.ndarray:
 
 
 def initial_J(spec: Any, name: str, x: np.ndarray) -> np.ndarray | None:
-    """The hydrostatic J of a water object marked `hydrostatic` (its highest point is the free surface)."""
+    """The hydrostatic J of a water object marked `hydrostatic`: its free surface is its highest point, or
+    for lattice particles the top of the highest row's cells."""
     o = spec.objects[name]
     if not o.hydrostatic:
         return None
     shape, g = spec.placed(name), np.asarray(spec.gravity, float)
-    top = top_of(shape.to_world(shape.shape.hull_points()), g)
+    if o.sampling.method == "lattice":
+        top = lattice_top(x, g, spec.spacing(name))
+    else:
+        top = top_of(shape.to_world(shape.shape.hull_points()), g)
     return hydrostatic_J(x, top, g, o.material.density, o.material.bulk_modulus)
 
 

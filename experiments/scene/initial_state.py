@@ -25,3 +25,12 @@ def top_of(hull: np.ndarray, gravity: np.ndarray) -> float:
     """Height (m, along -gravity) of the highest hull point of a placed shape."""
     g = float(np.linalg.norm(gravity))
     return float(np.max(-(hull @ np.asarray(gravity, float)) / g)) if g else 0.0
+
+
+def lattice_top(x: np.ndarray, gravity: np.ndarray, spacing: float) -> float:
+    """Free surface (m, along -gravity) of particles on a lattice of `spacing` m: the highest row plus half
+    a spacing, the top of the cells the particles fill. A shape whose height is not a whole number of
+    spacings is filled past its hull (the last partial row is kept); the pressure must vanish there, not
+    at the hull, or the pool starts out of balance (docs/verification.md, "A pool at rest")."""
+    g = float(np.linalg.norm(gravity))
+    return float(np.max(-(x @ np.asarray(gravity, float)) / g)) + 0.5 * spacing if g else 0.0

@@ -55,10 +55,14 @@ class PreparedScene:
             raise AttributeError(key)
         return getattr(self.spec, key)
 
-    def _sample(self, name: str) -> np.ndarray:
+    def spacing(self, name: str) -> float:
+        """Particle spacing (m) object `name` is sampled at."""
         o, shape = self.spec.objects[name], self._placed[name]
-        s = spacing_for(shape.measure, self.spec.dim, dx=self.spec.dx, ppc=o.sampling.ppc, count=o.sampling.count)
-        return sample(shape, s, o.sampling.method, o.sampling.seed)
+        return spacing_for(shape.measure, self.spec.dim, dx=self.spec.dx, ppc=o.sampling.ppc, count=o.sampling.count)
+
+    def _sample(self, name: str) -> np.ndarray:
+        o = self.spec.objects[name]
+        return sample(self._placed[name], self.spacing(name), o.sampling.method, o.sampling.seed)
 
     def placed(self, name: str) -> Placed:
         """The object's shape moved to its position and rotated."""
