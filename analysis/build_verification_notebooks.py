@@ -68,6 +68,9 @@ CASES = {
     "dam break: front RMS (Z), 4 ppc": ("dam_break", "dam.rms", "ppc == 4", "Martin & Moyce 1952 (a = 2.25 in)"),
     "sand collapse: runout vs Lube": ("sand_collapse", "sand.error_lube", "n_grid > 0",
                                       "(L - L0) / L0 = 1.2 a (Lube 2005)"),
+    "pool at rest: max speed / sqrt(g H) (image walls, lattice, hydrostatic)": (
+        "pool_at_rest", "rest.max_speed", "boundary == 'image' and sampling == 'lattice' and hydrostatic",
+        "at rest: below 1e-3"),
 }
 
 
@@ -102,8 +105,8 @@ for label, (case, col, query, ref) in CASES.items():
     df = pd.read_csv(REF / f"verification_{case}.csv").query(query)
     df = df[(df["status"] == "ok") & (df[col] > 0)].sort_values("n_grid")
     if "PIC" in label or "discrete" in label or "APIC" in label or "fixed-end bar: v_com, 4" in label or \
-            "fixed-end bar: period, 4" in label or "column: settlement, 4" in label:
-        continue  # a failing control, a round-off floor, the 4 ppc duplicates: no convergence to show
+            "fixed-end bar: period, 4" in label or "column: settlement, 4" in label or "pool" in label:
+        continue  # a failing control, a round-off floor, the 4 ppc duplicates, a speed at rest: no convergence to show
     size0 = 0.25 if case == "elastic_column" else 1.0  # domain width (m): dx = size0 / n_grid
     ax.loglog(size0 / df["n_grid"], df[col], "o-", label=label)
 h = np.array([1 / 16, 1 / 256])

@@ -2,10 +2,11 @@
 # H = 0.5 m between slip side walls on a slip floor (uniaxial strain), gravity switched on at t = 0.
 # Static answer: top settlement rho g H^2 / (2 M) = 9.11 mm with M = lambda + 2 mu = 1.346e5 Pa, and
 # sigma_yy = -rho g (H - y). The undamped column oscillates about it with period 4 H / c_p = 0.172 s;
-# the metric averages over two whole periods (0.345 s). The particles sit on a regular lattice and the slip
-# walls act as mirror images (`numerics.boundary: image`): with jittered particles and walls on their nodes
-# only, the floor sits ~0.2 dx below y = 0 and the settlement converged at order 0.3-0.7 (profile `nodes`;
-# docs/verification.md).
+# the metric averages over whole periods: eight (1.38 s; with two, 0.345 s, the higher modes, whose
+# discrete periods are not whole fractions of the fundamental, left a 0.1 % floor: docs/verification.md).
+# The particles sit on a regular lattice and the slip walls act as mirror images
+# (`numerics.boundary: image`): with jittered particles and walls on their nodes only, the floor sits
+# ~0.2 dx below y = 0 and the settlement converged at order 0.3-0.7 (profile `nodes`; docs/verification.md).
 name: verification-elastic_column
 description: "elastic column: self-weight settlement and stress profile against uniaxial-strain statics"
 scene:
@@ -13,7 +14,7 @@ scene:
   domain: {dim: 2, size: [0.25, 0.75], n_grid: 16}
   gravity: [0.0, -9.81]
   walls: {default: {type: slip}, top: {type: separate}}
-  time: {duration: 0.36, fps: 400, cfl: 0.4}
+  time: {duration: 1.44, fps: 400, cfl: 0.4}
   numerics: {boundary: image}
   objects:
     column:
@@ -33,7 +34,8 @@ profiles:
     scene:
       numerics: {boundary: nodes}
       objects: {column: {sampling: {method: jitter, seed: 1}}}
-  quick:
+  quick:  # two periods: the coarse grids' own error (0.1-0.2 %) is above the short window's (docs/verification.md)
+    scene: {time: {duration: 0.36}}
     sweep:
       n_grid: {values: [8, 16]}
       ppc: {values: [4]}

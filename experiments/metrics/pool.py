@@ -15,12 +15,18 @@ import xarray as xr
 from . import register
 
 
-def pool_depth(run: xr.Dataset, object: str | None = None) -> tuple[float, float]:
-    """(H, g): the depth (m) of box `object` (default the first) and the gravity magnitude (m/s^2)."""
+def scene_object(run: xr.Dataset, object: str | None = None) -> tuple[dict, int, dict]:
+    """(scene, index, object spec) of object `object` (default the first) in the run's resolved scene."""
     scene = run.attrs["scene"]
     scene = json.loads(scene) if isinstance(scene, str | bytes) else dict(scene)
     names = [str(n) for n in run["object_name"].values]
-    o = scene["objects"][object if object is not None else names[0]]
+    i = names.index(object) if object is not None else 0
+    return scene, i, scene["objects"][names[i]]
+
+
+def pool_depth(run: xr.Dataset, object: str | None = None) -> tuple[float, float]:
+    """(H, g): the depth (m) of box `object` (default the first) and the gravity magnitude (m/s^2)."""
+    scene, _, o = scene_object(run, object)
     if o["shape"]["type"] != "box":
         raise ValueError(f"pool_rest: the pool must be a box, got shape {o['shape']['type']!r}")
     up = len(o["position"]) - 1
