@@ -24,9 +24,12 @@ from typing import Any
 
 from . import checkpoint, points
 from .errors import ConfigError, disk_fault
+from .json_files import write_json_atomic
 from .provenance import now
+from .run_file_layout import RUN_FILE, Record
+from .run_file_reader import read_run_file
+from .run_file_writer import RunWriter
 from .status import DIVERGED, FAILED, INTERRUPTED, OK
-from .storage import RUN_FILE, Record, RunWriter, open_run_file, write_json_atomic
 
 
 @dataclass
@@ -159,7 +162,7 @@ def run_scene(spec: Any, out_dir: str | os.PathLike, *, record: Record | Mapping
         try:
             from .metrics import compute
 
-            with open_run_file(run_path) as ds:
+            with read_run_file(run_path) as ds:  # in memory: the same Dataset as open_run_file, ~10x faster
                 outcome.metrics = compute(ds, specs)
         except Exception as err:
             outcome.status = FAILED
@@ -178,7 +181,7 @@ def recompute_metrics(pdir: str | os.PathLike) -> bool:
     if done is None or done.get("status") != OK or not (pdir / RUN_FILE).is_file():
         return False
     cfg = json.loads((pdir / points.CONFIG).read_text())
-    with open_run_file(pdir / RUN_FILE) as run:
+    with read_run_file(pdir / RUN_FILE) as run:
         values = registry.compute(run, cfg.get("metrics") or ())
     record = json.loads((pdir / points.METRICS).read_text())
     record["metrics"] = values

@@ -21,6 +21,9 @@ SCENE = {
     "profiles": {"quick": {"time": {"duration": 0.05}}},
 }
 
+JET = {"position": [0.3, 0.8], "direction": [1.0, 0.0], "width": 0.05, "speed": 1.0, "rate": 400.0, "stop": 0.15,
+       "material": {"type": "water", "bulk_modulus": 2.0e4, "density": 1000.0}}  # an emitter for SCENE
+
 EXPERIMENT = {
     "name": "tiny-sweep",
     "scene": "scene.yaml",

@@ -8,7 +8,7 @@ import signal
 
 import numpy as np
 import pytest
-from sweep_helpers import SCENE
+from sweep_helpers import JET, SCENE
 
 from experiments import checkpoint
 from experiments.runner import run_scene
@@ -23,9 +23,7 @@ def _spec(emitter: bool = False):
     scene["time"].update({"duration": 0.2, "fps": 40, "fixed_dt": None})
     scene["objects"]["block"]["material"].update({"type": "snow", "E": 2.0e4})
     if emitter:
-        scene["emitters"] = {"jet": {"position": [0.3, 0.8], "direction": [1.0, 0.0], "width": 0.05, "speed": 1.0,
-                                     "rate": 400.0, "stop": 0.15,
-                                     "material": {"type": "water", "bulk_modulus": 2.0e4, "density": 1000.0}}}
+        scene["emitters"] = {"jet": copy.deepcopy(JET)}
     return load_scene(scene)
 
 

@@ -1,0 +1,121 @@
+"""run.nc made from the per-process layout template and read into memory through h5py: the same file and
+the same Dataset as h5netcdf and xarray give, and the crash-safety marks kept."""
+
+from __future__ import annotations
+
+import copy
+
+import h5py
+import numpy as np
+import pytest
+import xarray as xr
+from sweep_helpers import JET, SCENE
+
+from experiments import metrics, run_file_layout
+from experiments.run_file_reader import load_run_file, open_run_file
+from experiments.run_file_writer import RunWriter
+from experiments.runner import run_scene
+from experiments.scene import load_scene
+
+RECORD = {"fields": ["position", "velocity"], "every": 2}
+METRICS = [{"name": n} for n in ("final_time", "max_speed", "energy_drift", "substeps_total", "max_cfl",
+                                 "final_com", "contact_start", "contact_duration", "bounce_height",
+                                 "max_compression", "shape_error")]
+
+
+def _spec(emitter: bool = False, **time):
+    scene = copy.deepcopy(SCENE)
+    scene["time"].update({"duration": 0.3, "fps": 40, **time})
+    scene["objects"]["block"]["material"]["E"] = 3.0e4  # stiff enough to bounce (1e3 is crushed on the floor)
+    if emitter:
+        scene["emitters"] = {"jet": copy.deepcopy(JET)}
+    return load_scene(scene)
+
+
+class _Stop(KeyboardInterrupt):
+    pass
+
+
+def _stop_at(index):
+    def progress(frame):
+        if frame.index == index:
+            raise _Stop()
+    return progress
+
+
+@pytest.mark.parametrize("emitter", [False, True], ids=["block", "emitter"])
+def test_loaded_run_is_the_opened_run(tmp_path, emitter):
+    out = run_scene(_spec(emitter), tmp_path, record=RECORD, metrics=METRICS, checkpoint_every=None)
+    assert out.status == "ok" and out.frames == 13
+    loaded = load_run_file(out.run_path)
+    with open_run_file(out.run_path) as ds:
+        xr.testing.assert_identical(loaded, ds.load())
+        for v in ds.variables:
+            assert loaded[v].dtype == ds[v].dtype, v
+            assert ds[v].attrs["units"], v
+        assert ds.sizes["frame"] == 13 and ds.sizes["snapshot"] == 7  # cut to what was written
+        # the metrics the runner computed on the loaded file are those of the file opened by xarray
+        again = metrics.compute(ds, METRICS)
+    assert again.keys() == out.metrics.keys()
+    np.testing.assert_array_equal(np.array(list(again.values())), np.array(list(out.metrics.values())))
+    assert np.isfinite(out.metrics["contact_start"])  # the block reached the floor: the metrics measure something
+
+
+def test_unfinished_run_reads_cut_to_its_valid_frames(tmp_path):
+    with pytest.raises(KeyboardInterrupt):
+        run_scene(_spec(), tmp_path, record=RECORD, checkpoint_every=None, progress=_stop_at(5))
+    path = tmp_path / "run.nc"
+    with h5py.File(path, "r") as h5:  # still at its planned size, for a resume
+        assert h5["time"].shape == (13,) and int(h5.attrs["complete"][0]) == 0
+    with open_run_file(path) as ds:
+        assert ds.attrs["status"] == "interrupted" and ds.sizes["frame"] == 6 and ds.sizes["snapshot"] == 3
+        xr.testing.assert_identical(load_run_file(path), ds.load())
+        np.testing.assert_allclose(ds["time"].values, np.arange(6) / 40)
+
+
+def test_template_gives_the_file_a_fresh_layout_gives(tmp_path, monkeypatch):
+    monkeypatch.setattr(run_file_layout, "_TEMPLATES", type(run_file_layout._TEMPLATES)())
+    spec = _spec()
+    fresh = run_scene(spec, tmp_path / "fresh", record=RECORD, checkpoint_every=None)
+    assert len(run_file_layout._TEMPLATES) == 1  # the first file of this shape was laid out by h5netcdf
+    made = []
+    create = run_file_layout.create
+
+    def from_template(path, shape):
+        made.append(shape in run_file_layout._TEMPLATES)
+        create(path, shape)
+
+    monkeypatch.setattr(run_file_layout, "create", from_template)
+    copied = run_scene(spec, tmp_path / "copied", record=RECORD, checkpoint_every=None)
+    assert made == [True]
+    a, b = load_run_file(fresh.run_path), load_run_file(copied.run_path)
+    a.attrs.pop("created"), b.attrs.pop("created")
+    xr.testing.assert_identical(a, b)
+    with h5py.File(fresh.run_path, "r") as fa, h5py.File(copied.run_path, "r") as fb:
+        assert list(fa) == list(fb)
+        for name in fa:
+            da, db = fa[name], fb[name]
+            assert (da.shape, da.chunks, da.compression, da.maxshape) == (db.shape, db.chunks, db.compression,
+                                                                          db.maxshape), name
+            assert da.id.get_create_plist().get_alloc_time() == db.id.get_create_plist().get_alloc_time(), name
+
+
+def test_writer_past_its_planned_size_and_mid_run_reads(tmp_path):
+    spec = _spec(duration=0.2)
+    sim = spec.build()
+    path = tmp_path / "run.nc"
+    w = RunWriter(path, sim, scene=spec.to_dict(), record=RECORD, frames=3, snapshots=1)
+    seen = []
+    for frame in sim.frames(duration=0.2, fps=40, sync_every=2):
+        w.append(frame, sim)
+        if frame.index == 5:
+            w.sync()  # what a checkpoint does: the frames so far marked valid and durable
+            with open_run_file(path) as ds:  # a reader while the writer holds the file (a kill now keeps this)
+                seen = list(ds["time"].values)
+    w.finish("ok")
+    np.testing.assert_allclose(seen, np.arange(6) / 40)
+    with open_run_file(path) as ds:
+        assert ds.attrs["complete"] == 1 and ds.sizes["frame"] == 9 and ds.sizes["snapshot"] == 5
+        np.testing.assert_allclose(ds["time"].values, np.arange(9) / 40)
+        np.testing.assert_array_equal(ds["snapshot_frame"].values, [0, 2, 4, 6, 8])
+        assert np.isfinite(ds["position"].values).all()
