@@ -51,7 +51,10 @@ def cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
+@lru_cache(maxsize=1)
 def package_versions() -> dict[str, str | None]:
+    """Versions of Python, the packages in PACKAGES and the engine (read once per process: a warm worker
+    runs many points with the same ones)."""
     out: dict[str, str | None] = {"python": platform.python_version()}
     for name in PACKAGES:
         try:
@@ -79,7 +82,7 @@ def collect(*, arch: str, threads: int | None, start: str, end: str, wall_time: 
         pass
     return {
         "git": git_state(),
-        "packages": package_versions(),
+        "packages": dict(package_versions()),
         "taichi": {"arch": taichi_info.get("arch", arch), "threads": taichi_info.get("threads", threads),
                    "precision": taichi_info.get("precision")},
         "host": socket.gethostname(),

@@ -108,10 +108,12 @@ class RunWriter:
         self._cols = {v: np.empty((FLUSH_FRAMES, *ds.shape[1:]), ds.dtype) for v, ds in self._ds.items()}
         self._snap = {v: self.h5[v] for v in ("snapshot_time", "snapshot_frame", *self.record.fields)}
         self._n_buf = 0
+        self._snap_rows: list[tuple[int, float, int]] = []  # (snapshot, time, frame) not yet written
 
     def _mark(self, fsync: bool = False) -> None:
         """Flush the data written so far, then record how much of it is valid (and flush that)."""
         h = self.h5
+        self._write_snapshot_rows()
         h.flush()
         h.attrs.modify("valid_frames", np.int64(self.n_frames))  # in place: same type and size
         h.attrs.modify("valid_snapshots", np.int64(self.n_snapshots))
@@ -186,13 +188,21 @@ class RunWriter:
             self._grow(1, j + 1)
         arrays = sim.particles(tuple(PARTICLE_FIELDS[k][0] for k in self.record.fields))
         ds = self._snap
-        ds["snapshot_time"][j] = float(frame.time)
-        ds["snapshot_frame"][j] = int(frame.index)
+        self._snap_rows.append((j, float(frame.time), int(frame.index)))
         for field in self.record.fields:
             ds[field][j] = arrays[PARTICLE_FIELDS[field][0]].astype(self._pdtype)
         if sim.emitters:
             layout.write_static(self.h5, sim)
         self.n_snapshots += 1
+
+    def _write_snapshot_rows(self) -> None:
+        """The times and frame numbers of the snapshots taken since the last mark, as one block (they are
+        counted valid only by the mark that follows)."""
+        rows, self._snap_rows = self._snap_rows, []
+        if rows:
+            j0, j1 = rows[0][0], rows[-1][0] + 1  # consecutive snapshots
+            self._snap["snapshot_time"][j0:j1] = np.array([r[1] for r in rows])
+            self._snap["snapshot_frame"][j0:j1] = np.array([r[2] for r in rows], dtype=np.int64)
 
     # ------------------------------------------------------------------ end
     def finish(self, status: str, *, complete: bool = True, attrs: Mapping | None = None) -> None:
