@@ -172,15 +172,9 @@ def _point_tiles(run_file: Path, times: np.ndarray, width: int) -> list[tuple[np
 
 
 def _end_time(run_file: Path) -> float | None:
-    import xarray as xr
+    from .run_file_reader import last_snapshot_time
 
-    try:
-        with xr.open_dataset(run_file, engine="h5netcdf") as ds:
-            if "position" not in ds or not ds.sizes.get("snapshot", 0):
-                return None
-            return float(ds["snapshot_time"].values[-1])
-    except (OSError, KeyError, ValueError):
-        return None
+    return last_snapshot_time(run_file)
 
 
 def sheet_tiles(sweep_dir: Path, df, aliases: list[str], moments: int = SHEET_MOMENTS,

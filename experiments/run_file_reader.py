@@ -120,3 +120,19 @@ def read_run_file(path: str | os.PathLike):
     (`open_run_file`, the particle snapshots of a big run read only where a metric asks for them)."""
     path = Path(path)
     return load_run_file(path) if path.stat().st_size <= LOAD_BYTES else open_run_file(path)
+
+
+def last_snapshot_time(path: str | os.PathLike) -> float | None:
+    """Simulation time (s) of the last valid particle-position snapshot of a run file; None when it stored
+    no positions or no snapshot, or cannot be read (read through h5py: a few ms, where an xarray open of
+    the whole file cost 0.1-1 s on a loaded machine)."""
+    try:
+        with h5py.File(Path(path), "r") as h5:
+            if "position" not in h5 or "snapshot_time" not in h5:
+                return None
+            n = h5["snapshot_time"].shape[0]
+            if "complete" in h5.attrs and not int(_attr(h5.attrs, "complete")):
+                n = min(n, int(_attr(h5.attrs, "valid_snapshots")) if "valid_snapshots" in h5.attrs else n)
+            return float(h5["snapshot_time"][n - 1]) if n else None
+    except (OSError, KeyError, ValueError):
+        return None
