@@ -39,7 +39,7 @@ MAX_PARTICLE_CHUNK = 65536
 FRAME_CHUNK = 512
 STR = h5py.string_dtype()
 COMPRESS = {"compression": "gzip", "compression_opts": 4, "shuffle": True}
-TEMPLATE_BYTES = 64 * 2**20  # largest empty run file kept as a template (bigger ones are made each time)
+TEMPLATE_BYTES = 32 * 2**20  # most data (not holes) of an empty run file kept as a template (bigger: made each time)
 TEMPLATES_KEPT = 4
 
 # record field name -> (engine particle array, units, long_name)
@@ -133,23 +133,43 @@ def set_attr(attrs: Any, key: str, value: Any) -> None:
 
 
 # ---------------------------------------------------------------------- creating the file
-_TEMPLATES: OrderedDict[Shape, bytes] = OrderedDict()
+_TEMPLATES: OrderedDict[Shape, tuple[int, list[tuple[int, bytes]]]] = OrderedDict()  # size, data segments
+BLOCK = 4096  # bytes: runs of zero blocks in a template are left as holes (the space of unwritten chunks)
 
 
 def create(path: Path, shape: Shape) -> None:
-    """Write the empty run file of `shape` at `path` (from the process's template when there is one)."""
-    data = _TEMPLATES.get(shape)
-    if data is not None:
+    """Write the empty run file of `shape` at `path` (from the process's template when there is one), as
+    sparse as h5netcdf leaves it: the allocated, never-filled chunks are holes, not zeros on disk."""
+    template = _TEMPLATES.get(shape)
+    if template is not None:
         _TEMPLATES.move_to_end(shape)
-        with open(path, "wb") as fh:
-            fh.write(data)
+        size, segments = template
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o666)
+        try:
+            for offset, data in segments:
+                os.pwrite(fd, data, offset)
+            os.ftruncate(fd, size)
+        finally:
+            os.close(fd)
         return
     with h5netcdf.File(path, "w") as f:
         _layout(f, shape)
-    if path.stat().st_size <= TEMPLATE_BYTES:
-        _TEMPLATES[shape] = path.read_bytes()
+    data = path.read_bytes()
+    segments = _data_segments(data)
+    if sum(len(d) for _, d in segments) <= TEMPLATE_BYTES:
+        _TEMPLATES[shape] = (len(data), segments)
         while len(_TEMPLATES) > TEMPLATES_KEPT:
             _TEMPLATES.popitem(last=False)
+
+
+def _data_segments(data: bytes) -> list[tuple[int, bytes]]:
+    """(offset, bytes) of the runs of BLOCK-sized blocks of `data` that are not all zero."""
+    n = -(-len(data) // BLOCK)
+    blocks = np.zeros(n * BLOCK, np.uint8)
+    blocks[:len(data)] = np.frombuffer(data, np.uint8)
+    used = np.concatenate([[False], blocks.reshape(n, BLOCK).any(axis=1), [False]])
+    edges = np.flatnonzero(used[1:] != used[:-1]).reshape(-1, 2)  # [first, past-last) block of each run
+    return [(int(a) * BLOCK, data[a * BLOCK:b * BLOCK]) for a, b in edges]
 
 
 def _var(f: Any, name: str, dims: tuple[str, ...], dtype: Any, units: str, long_name: str,

@@ -119,3 +119,21 @@ def test_writer_past_its_planned_size_and_mid_run_reads(tmp_path):
         np.testing.assert_allclose(ds["time"].values, np.arange(9) / 40)
         np.testing.assert_array_equal(ds["snapshot_frame"].values, [0, 2, 4, 6, 8])
         assert np.isfinite(ds["position"].values).all()
+
+
+def test_template_keeps_unwritten_snapshots_as_holes(tmp_path, monkeypatch):
+    """A planned-size file allocates every snapshot chunk but writes none: the copy of the template leaves
+    that space unwritten (sparse) as h5netcdf does, not zeros on disk."""
+    monkeypatch.setattr(run_file_layout, "_TEMPLATES", type(run_file_layout._TEMPLATES)())
+    spec = _spec()
+    sim = spec.build()
+    sizes = []
+    for name in ("fresh", "copied"):
+        w = RunWriter(tmp_path / name / "run.nc", sim, scene=spec.to_dict(), record=RECORD, frames=13,
+                      snapshots=4000)
+        w.finish("interrupted", complete=False)  # an unfinished file keeps its planned size
+        st = (tmp_path / name / "run.nc").stat()
+        sizes.append((st.st_size, st.st_blocks * 512))
+    (size_a, disk_a), (size_b, disk_b) = sizes
+    assert size_a == size_b > 4000 * 48 * 2 * 4 * 2  # both files hold the planned snapshots' space
+    assert disk_a < size_a / 2 and disk_b <= disk_a + 64 * 1024
