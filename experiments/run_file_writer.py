@@ -91,7 +91,8 @@ class RunWriter:
         self._handles()
         self._pdtype = _particle_dtype(sim)
         self._planned = (h["time"].shape[0], h["snapshot_time"].shape[0])
-        if int(h.attrs.get("valid_frames", 0)) < frames or int(h.attrs.get("valid_snapshots", 0)) < snapshots:
+        valid = [int(np.ravel(h.attrs.get(k, 0))[0]) for k in ("valid_frames", "valid_snapshots")]  # 1-element
+        if valid[0] < frames or valid[1] < snapshots:
             self.h5.close()
             raise ValueError(f"{path}: holds fewer frames than the checkpoint")
         self.n_frames, self.n_snapshots = int(frames), int(snapshots)
