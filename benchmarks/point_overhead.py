@@ -8,7 +8,11 @@ per side, over every measured point: the median wall time of `run_point` outside
 (wall - step_time: the engine's frame ends, the run file, metrics, the point's files), the median CPU time
 of the whole point over its wall time, and the median wall time. The last line printed is one JSON object.
 
-    python benchmarks/point_overhead.py --base /work/main            # this checkout against main
+The difference is the experiments side's only when both checkouts have the same engine (outside stepping
+includes the engine's frame ends): compare against the commit this branch started from, e.g.
+`git archive <base> | tar -x -C /tmp/base`.
+
+    python benchmarks/point_overhead.py --base /tmp/base             # this checkout against another
     python benchmarks/point_overhead.py --base /work/main --rounds 5 --repeat 3
 """
 
