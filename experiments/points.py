@@ -74,14 +74,19 @@ def sha256(path: str | os.PathLike) -> str:
     return h.hexdigest()
 
 
-def file_record(pdir: str | os.PathLike) -> dict[str, dict]:
-    """{name: {size, mtime_ns, sha256}} of the point's result files (not DONE, the log, lock, checkpoint)."""
+def file_record(pdir: str | os.PathLike, known: dict | None = None) -> dict[str, dict]:
+    """{name: {size, mtime_ns, sha256}} of the point's result files (not DONE, the log, lock, checkpoint).
+    A file whose size and modification time are those of `known` (the point's earlier record) keeps its
+    recorded checksum instead of being read again (a rewritten metrics.json beside an unchanged run.nc)."""
     pdir = Path(pdir)
     out = {}
     for p in sorted(pdir.iterdir()):
         if p.is_file() and p.name not in UNCHECKED and not p.name.startswith("."):
             st = p.stat()
-            out[p.name] = {"size": st.st_size, "mtime_ns": st.st_mtime_ns, "sha256": sha256(p)}
+            was = (known or {}).get(p.name)
+            now = {"size": st.st_size, "mtime_ns": st.st_mtime_ns}
+            same = isinstance(was, dict) and "sha256" in was and all(was.get(k) == v for k, v in now.items())
+            out[p.name] = {**now, "sha256": was["sha256"] if same else sha256(p)}
     return out
 
 
@@ -109,10 +114,11 @@ def damage(pdir: str | os.PathLike, done: dict | None = None, *, full: bool = Fa
     return None
 
 
-def write_done(pdir: str | os.PathLike, record: dict) -> None:
-    """Write DONE (last), recording the size, mtime and checksum of every result file of the point."""
+def write_done(pdir: str | os.PathLike, record: dict, *, known: dict | None = None) -> None:
+    """Write DONE (last), recording the size, mtime and checksum of every result file of the point (`known`:
+    an earlier record whose checksums stand for files unchanged since, see `file_record`)."""
     pdir = Path(pdir)
-    write_json_atomic(pdir / DONE, {**record, "files": file_record(pdir)})
+    write_json_atomic(pdir / DONE, {**record, "files": file_record(pdir, known)})
 
 
 def clean_outputs(pdir: str | os.PathLike) -> None:

@@ -186,5 +186,6 @@ def recompute_metrics(pdir: str | os.PathLike) -> bool:
     record = json.loads((pdir / points.METRICS).read_text())
     record["metrics"] = values
     write_json_atomic(pdir / points.METRICS, record)
-    points.write_done(pdir, {k: v for k, v in done.items() if k != "files"})  # the new metrics.json checksum
+    points.write_done(pdir, {k: v for k, v in done.items() if k != "files"},  # the new metrics.json checksum
+                      known=done.get("files"))  # run.nc unchanged: its checksum is not read again
     return True

@@ -4,6 +4,8 @@ the same Dataset as h5netcdf and xarray give, and the crash-safety marks kept.""
 from __future__ import annotations
 
 import copy
+import json
+from pathlib import Path
 
 import h5py
 import numpy as np
@@ -137,3 +139,28 @@ def test_template_keeps_unwritten_snapshots_as_holes(tmp_path, monkeypatch):
     (size_a, disk_a), (size_b, disk_b) = sizes
     assert size_a == size_b > 4000 * 48 * 2 * 4 * 2  # both files hold the planned snapshots' space
     assert disk_a < size_a / 2 and disk_b <= disk_a + 64 * 1024
+
+
+def test_recomputed_metrics_hash_only_the_rewritten_file(tmp_path, monkeypatch):
+    """`sweep collect --recompute-metrics` rewrites metrics.json and DONE; the unchanged run.nc keeps the
+    checksum it finished with (not read again), and the point stays intact under a full check."""
+    from experiments import points, worker
+    from experiments.runner import recompute_metrics
+
+    pdir = tmp_path / "point"
+    pdir.mkdir()
+    (pdir / points.CONFIG).write_text(json.dumps({"key": "p", "scene": SCENE, "record": RECORD, "metrics": METRICS,
+                                                  "checkpoint": {"every": None}}))
+    assert worker.run_point(pdir)["status"] == "ok"
+    done = points.read_done(pdir)
+    before = json.loads((pdir / points.METRICS).read_text())["metrics"]
+    hashed = []
+    sha = points.sha256
+    monkeypatch.setattr(points, "sha256", lambda p: (hashed.append(Path(p).name), sha(p))[1])
+    assert recompute_metrics(pdir)
+    assert hashed == [points.METRICS]
+    after = points.read_done(pdir)
+    assert after["files"]["run.nc"] == done["files"]["run.nc"]
+    assert points.damage(pdir, full=True) is None
+    again = json.loads((pdir / points.METRICS).read_text())["metrics"]
+    np.testing.assert_array_equal(np.array([again[k] for k in before]), np.array(list(before.values())))
