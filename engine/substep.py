@@ -3,6 +3,8 @@
 
 import taichi as ti
 
+G2P_BLOCK = 64  # particles per G2P task on the CPU
+
 
 def build_substep(s, tr, p2g_colored):
     """The substep kernel of solver `s` from its transfer functions `tr` and the coloured P2G loop (None:
@@ -44,18 +46,30 @@ def build_substep(s, tr, p2g_colored):
         max_c[None] = 0.0
         if ti.static(colored):
             p2g_colored(dt, dx, D_inv)
+        if ti.static(colored):  # the few particles not yet binned (emitted since): serially, no empty task
+            ti.loop_config(serialize=True)
         for p in range(n_binned[None], n_active[None]):  # not yet binned (or GPU): atomic adds
-            tr.p2g_particle(p, dt, dx, D_inv, True)
+            ti.atomic_max(max_c[None], tr.p2g_particle(p, dt, dx, D_inv, True))
         if ti.static(images):  # fold the wall nodes onto their mirrors, one axis after the other
             for d in ti.static(range(dim)):
                 each_node(ti.static(fold[d]), dt)
         each_node(tr.update_node, dt)
         max_v[None] = 0.0
         max_gradv[None] = 0.0
-        for p in range(n_active[None]):
-            v2, g2 = tr.g2p_particle(p, dt, dx, D_inv)
-            ti.atomic_max(max_v[None], v2)
-            ti.atomic_max(max_gradv[None], g2)
+        if ti.static(colored):  # CPU: blocks of particles, each one task with one atomic per maximum
+            ti.loop_config(block_dim=1)  # (an atomic per particle made the threads contend: no speed-up)
+            for b in range((n_active[None] + G2P_BLOCK - 1) // G2P_BLOCK):
+                v2, g2 = 0.0, 0.0
+                for p in range(b * G2P_BLOCK, ti.min(n_active[None], (b + 1) * G2P_BLOCK)):
+                    v2_, g2_ = tr.g2p_particle(p, dt, dx, D_inv)
+                    v2, g2 = ti.max(v2, v2_), ti.max(g2, g2_)
+                ti.atomic_max(max_v[None], v2)
+                ti.atomic_max(max_gradv[None], g2)
+        else:
+            for p in range(n_active[None]):
+                v2, g2 = tr.g2p_particle(p, dt, dx, D_inv)
+                ti.atomic_max(max_v[None], v2)
+                ti.atomic_max(max_gradv[None], g2)
         maxima[0] = max_c[None]
         maxima[1] = max_v[None]
         maxima[2] = max_gradv[None]

@@ -61,7 +61,7 @@ def build_transfer(s, constitutive) -> SimpleNamespace:  # noqa: C901 - the tran
     x, v, C, mass, vol = s.x, s.v, s.C, s.mass, s.vol
     grid_v, grid_m, grid_v0, grid_n = s.grid_v, s.grid_m, s.grid_v0, s.grid_n
     wall_type, wall_mu, gravity, upper, pad = s.wall_type, s.wall_mu, s.gravity, s.upper, s.pad
-    max_c, flip_ratio = s.max_c, s.flip_ratio
+    flip_ratio = s.flip_ratio
 
     @ti.func
     def stencil_of(p):
@@ -175,9 +175,9 @@ def build_transfer(s, constitutive) -> SimpleNamespace:  # noqa: C901 - the tran
     # ---------------------------------------------------------------- particles
     @ti.func
     def p2g_particle(p, dt, dx, D_inv, atomic: ti.template()):
+        """Scatter particle p (after its constitutive update); returns its squared wave speed."""
         base, fx, w = stencil_of(p)
         tau, c2 = constitutive(p, dt)
-        ti.atomic_max(max_c[None], c2)
         affine = (-dt * vol[p] * D_inv) * tau
         if ti.static(apic):
             affine += mass[p] * C[p]
@@ -194,6 +194,7 @@ def build_transfer(s, constitutive) -> SimpleNamespace:  # noqa: C901 - the tran
             else:
                 grid_v[node] = grid_v[node] + dmv
                 grid_m[node] = grid_m[node] + wt * mass[p]
+        return c2
 
     @ti.func
     def g2p_particle(p, dt, dx, D_inv):
