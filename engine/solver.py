@@ -64,6 +64,7 @@ class Solver:
         self.grid_m = ti.field(float, sz.grid)
         self.grid_v0 = ti.Vector.field(dim, float, sz.grid) if st.transfer == "flip" else None
         self.grid_n = ti.Vector.field(dim, ti.i32, ())  # real node counts (<= the compiled sz.grid)
+        self.box = ti.Vector.field(dim, ti.i32, 2)  # the nodes a substep touches: box[0] <= node < box[1]
         self.n_obj = ti.field(ti.i32, ())  # real number of objects (<= sz.n_objects)
         self.wall_type = ti.field(ti.i32, 2 * dim)
         self.wall_mu = ti.field(float, 2 * dim)

@@ -1,4 +1,11 @@
-"""The substep kernel of one solver: clear grid, P2G, (image walls: fold), grid update with walls, G2P."""
+"""The substep kernel of one solver: find the grid box the particles touch, clear it, P2G, (image walls:
+fold), grid update with walls, G2P.
+
+The grid loops run over that box only (`touched_box`): the nodes of every particle's stencil, grown to the
+mirrors of the wall nodes inside it with image walls. A node outside it is neither read nor written this
+substep, so what an earlier substep left there never matters, and a small body in a large box pays for its
+own nodes, not the box's.
+"""
 
 
 import taichi as ti
@@ -12,7 +19,8 @@ def build_substep(s, tr, p2g_colored):
     `maxima` (a host array of 3: read back without the cost of a kernel return value)."""
     dim, images = s.st.dim, s.st.wall_images
     D_inv_factor = 4.0 if s.st.kernel == "quadratic" else 3.0
-    grid_n, dxf, n_active, n_binned = s.grid_n, s.dx, s.n_active, s.n_binned
+    grid_n, dxf, n_active, n_binned, x, pad = s.grid_n, s.dx, s.n_active, s.n_binned, s.x, s.pad
+    box, S = s.box, s.st.stencil
     max_c, max_v, max_gradv = s.max_c, s.max_v, s.max_gradv
     colored = p2g_colored is not None
 
@@ -29,17 +37,45 @@ def build_substep(s, tr, p2g_colored):
     fold = [folding(d) for d in range(dim)]  # image walls: fold onto the mirrors, one axis after the other
 
     @ti.func
+    def touched_box():
+        """box[0] <= node < box[1]: the nodes the particles' stencils reach (with image walls also the
+        mirrors of the wall nodes among them), in blocks of particles with one atomic per block."""
+        box[0] = grid_n[None]
+        box[1] = ti.zero(grid_n[None])
+        ti.loop_config(block_dim=1)
+        for b in range((n_active[None] + G2P_BLOCK - 1) // G2P_BLOCK):
+            lo, hi = grid_n[None], ti.zero(grid_n[None])
+            for p in range(b * G2P_BLOCK, ti.min(n_active[None], (b + 1) * G2P_BLOCK)):
+                base, fx = tr.stencil_base(x[p])
+                lo, hi = ti.min(lo, base), ti.max(hi, base + S)
+            ti.atomic_min(box[0], lo)
+            ti.atomic_max(box[1], hi)
+        if ti.static(images):  # a wall node's mirror lies as far inside the face as the node beyond it
+            lo, hi = box[0], box[1]
+            for d in ti.static(range(dim)):
+                lo_face, hi_face = pad[None], grid_n[None][d] - 2 - pad[None]
+                if lo[d] < lo_face:
+                    hi[d] = ti.max(hi[d], 2 * lo_face - lo[d] + 1)
+                if hi[d] - 1 > hi_face:
+                    lo[d] = ti.min(lo[d], 2 * hi_face - (hi[d] - 1))
+            box[0] = ti.max(lo, 0)
+            box[1] = ti.min(hi, grid_n[None])
+        box[1] = ti.max(box[1], box[0])  # no particles: an empty box (a negative extent per axis is not)
+
+    @ti.func
     def each_node(body: ti.template(), dt):
-        """body(node, dt) for every node of the real grid, in parallel (2D and 3D written once)."""
+        """body(node, dt) for every node of the touched box, in parallel (2D and 3D written once)."""
+        lo, hi = box[0], box[1]
         if ti.static(dim == 2):
-            for i, j in ti.ndrange(grid_n[None][0], grid_n[None][1]):
+            for i, j in ti.ndrange((lo[0], hi[0]), (lo[1], hi[1])):
                 body(ti.Vector([i, j]), dt)
         else:
-            for i, j, k in ti.ndrange(grid_n[None][0], grid_n[None][1], grid_n[None][2]):
+            for i, j, k in ti.ndrange((lo[0], hi[0]), (lo[1], hi[1]), (lo[2], hi[2])):
                 body(ti.Vector([i, j, k]), dt)
 
     @ti.kernel
     def substep(dt: float, maxima: ti.types.ndarray()):
+        touched_box()
         each_node(clear, dt)
         dx = dxf[None]
         D_inv = D_inv_factor / (dx * dx)
