@@ -3,8 +3,8 @@
 `FramePass(solver)` holds the partial sums and the device-side frame buffer; `build(mat)` compiles
 `frame_end` (checks, diagnostics and the worst particle of one frame, into one row of `frame_buf`, pulled
 once per block of frames), `run_checks` (the checks alone, every few substeps) and `worst_particle`.
-Sums are in f64 over fixed blocks of particles, reduced in block order: bit-identical whatever the
-thread count.
+Sums are in f64 over fixed blocks of pool slots, reduced in block order: bit-identical whatever the
+thread count. Particles are named by their own index (`pid`), not by the slot the binning moved them to.
 """
 
 import taichi as ti
@@ -46,7 +46,7 @@ class FramePass:
         st = s.st
         dim = st.dim
         apic, quadratic = st.transfer == "apic", st.kernel == "quadratic"
-        x, v, C, pw, mass, vol, obj = s.x, s.v, s.C, s.plastic_work, s.mass, s.vol, s.obj
+        x, v, C, pw, mass, vol, obj, pid = s.x, s.v, s.C, s.plastic_work, s.mass, s.vol, s.obj, s.pid
         F = s.F
         gravity, origin, upper, dxf, pad, n_active = s.gravity, s.origin, s.upper, s.dx, s.pad, s.n_active
         energy_density, det_of = mat.energy_density, mat.det_of
@@ -117,19 +117,19 @@ class FramePass:
                     acc[DI["max_J"]] = ti.max(acc[DI["max_J"]], j)
                     if (finite_particle(p) & finite(jw)) == 0:
                         ck[0] += 1.0
-                        ck[1] = ti.min(ck[1], p)
+                        ck[1] = ti.min(ck[1], pid[p])
                     else:
                         ck[5] = ti.min(ck[5], j)
                         ck[6] = ti.max(ck[6], j)
                         if jw < j_lo or jw > j_hi:
-                            ck[2] = ti.min(ck[2], p)
+                            ck[2] = ti.min(ck[2], pid[p])
                         out = 0
                         for d in ti.static(range(dim)):
                             if x[p][d] < lo[d] or x[p][d] > hi[d]:
                                 out = 1
                         if out:
                             ck[3] += 1.0
-                            ck[4] = ti.min(ck[4], p)
+                            ck[4] = ti.min(ck[4], pid[p])
                     op = obj[p]
                     for o in ti.static(range(n_obj)):
                         if op == o:
@@ -226,17 +226,17 @@ class FramePass:
                 ok = finite_particle(p) & finite(j)
                 if ok == 0:
                     check[CI["nan"]] += 1.0
-                    ti.atomic_min(check[CI["nan_particle"]], ti.cast(p, float))
+                    ti.atomic_min(check[CI["nan_particle"]], ti.cast(pid[p], float))
                 else:
                     if j < j_lo or j > j_hi:
-                        ti.atomic_min(check[CI["j_particle"]], ti.cast(p, float))
+                        ti.atomic_min(check[CI["j_particle"]], ti.cast(pid[p], float))
                     out = 0
                     for d in ti.static(range(dim)):
                         if x[p][d] < lo[d] or x[p][d] > hi[d]:
                             out = 1
                     if out:
                         check[CI["outside"]] += 1.0
-                        ti.atomic_min(check[CI["outside_particle"]], ti.cast(p, float))
+                        ti.atomic_min(check[CI["outside_particle"]], ti.cast(pid[p], float))
             if check[CI["j_particle"]] < 1e29:  # the J range of the finite particles, for the message only
                 for p in range(n_active[None]):
                     j = det_of(p)
@@ -254,7 +254,7 @@ class FramePass:
             check[CI["worst"]] = 1e30
             for p in range(n_active[None]):
                 if v[p].norm_sqr() >= speed2:
-                    ti.atomic_min(check[CI["worst"]], ti.cast(p, float))
+                    ti.atomic_min(check[CI["worst"]], ti.cast(pid[p], float))
 
         @ti.kernel
         def worst_particle(speed2: float):

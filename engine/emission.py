@@ -13,7 +13,7 @@ def build_emit(s):
     st = s.st
     dim = st.dim
     x, v, C, F, J, pw = s.x, s.v, s.C, s.F, s.J, s.plastic_work
-    mass, vol, obj, kind, birth, n_active = s.mass, s.vol, s.obj, s.kind, s.birth, s.n_active
+    mass, vol, obj, kind, birth, n_active, pid = s.mass, s.vol, s.obj, s.kind, s.birth, s.n_active, s.pid
     aux_fields = [getattr(s, a) for a in st.aux_states]
     aux_inits = [next(sp.aux_init for sp in st.specs if sp.aux == a) for a in st.aux_states]
     vec = ti.types.vector(dim, float)
@@ -56,6 +56,7 @@ def build_emit(s):
             obj[p] = o
             kind[p] = kind_
             birth[p] = t
+            pid[p] = p  # a new particle's index: the next after every particle born before it
             if ti.static(st.has_F):
                 F[p] = ti.Matrix.identity(float, dim)
             if ti.static(st.has_J):

@@ -36,10 +36,24 @@ def unpack_diagnostics(bufs: np.ndarray, dim: int, n_objects: int, n_compiled: i
     return out
 
 
+def _by_particle(s, n: int):
+    """A function putting pool-slot arrays in particle order (row i: particle i): the binning moves
+    particles between the first `n` slots; the slots past them are the unborn particles in order."""
+    pid = s.pid.to_numpy()[:n]
+
+    def order(a: np.ndarray) -> np.ndarray:
+        out = a.copy()
+        out[pid] = a[:n]
+        return out
+
+    return order
+
+
 def particle_arrays(s, names: Sequence[str], n: int, capacity: int) -> dict[str, np.ndarray]:
-    """Arrays of solver `s` over the pool's `capacity` rows, NaN past the `n` active particles; names the
-    structure does not hold (F in an all-water scene, ...) are left out."""
+    """Arrays of solver `s` over the pool's `capacity` rows in particle order, NaN past the `n` active
+    particles; names the structure does not hold (F in an all-water scene, ...) are left out."""
     out = {}
+    order = _by_particle(s, n)
     for name in names:
         if name == "stress":
             s.particle_stress()
@@ -50,7 +64,7 @@ def particle_arrays(s, names: Sequence[str], n: int, capacity: int) -> dict[str,
             raise KeyError(name)
         if f is None:
             continue
-        a = f.to_numpy()[:capacity].astype(np.float64)
+        a = order(f.to_numpy()[:capacity].astype(np.float64))
         a[n:] = np.nan
         out[name] = a
     return out
@@ -58,9 +72,10 @@ def particle_arrays(s, names: Sequence[str], n: int, capacity: int) -> dict[str,
 
 def static_particle_data(s, n: int, capacity: int) -> dict[str, np.ndarray]:
     """Per-particle material kind, object id, mass (kg), volume and birth time (s; NaN if unborn)."""
-    birth = s.birth.to_numpy()[:capacity].astype(np.float64)
+    order = _by_particle(s, n)
+    birth = order(s.birth.to_numpy()[:capacity].astype(np.float64))
     birth[n:] = np.nan
-    mass = s.mass.to_numpy()[:capacity].astype(np.float64)
+    mass = order(s.mass.to_numpy()[:capacity].astype(np.float64))
     mass[n:] = np.nan
-    return {"kind": s.kind.to_numpy()[:capacity], "object": s.obj.to_numpy()[:capacity], "mass": mass,
-            "volume": s.vol.to_numpy()[:capacity].astype(np.float64), "birth": birth}
+    return {"kind": order(s.kind.to_numpy()[:capacity]), "object": order(s.obj.to_numpy()[:capacity]),
+            "mass": mass, "volume": order(s.vol.to_numpy()[:capacity].astype(np.float64)), "birth": birth}

@@ -2,8 +2,14 @@
 axis of largest extent; slabs of one parity never write the same grid node, so P2G scatters every other
 slab in parallel, each slab serially by one thread, without atomics.
 
-`Scatter(solver)` holds the binning fields; `build(stencil_base)` compiles the re-binning kernel and
-returns the coloured P2G loop. Particles not yet binned (emitted since) are scattered with atomic adds.
+Binning moves the particles themselves: every per-particle field is permuted into slab order, so a slab's
+particles lie next to each other in memory and P2G, G2P and the frame pass read the pool in sequence
+(900,000 particles in random order read a ~100 MB pool at random: 1.6x slower). Each slot's `pid` is the
+particle's own index, by which everything outside the engine knows it (engine.readout, the checks).
+
+`Scatter(solver)` holds the binning fields; `build(stencil_base, p2g_particle, particle_state)` compiles
+the re-binning kernel and returns the coloured P2G loop. Particles not yet binned (emitted since) are
+scattered with atomic adds.
 """
 
 
@@ -24,16 +30,33 @@ class Scatter:
         self.s = s
         cap = s.sz.capacity
         self.n_slabs = 2 * ((max(s.sz.grid) // SLAB_WIDTH + 3) // 2)  # even: two colours of equal count
-        self.order = ti.field(ti.i32, cap)  # particle indices sorted by slab
+        self.order = ti.field(ti.i32, cap)  # while binning: the pool slots sorted by slab
         self.key = ti.field(ti.i32, cap)  # each particle's slab while binning
         self.slab_start = ti.field(ti.i32, self.n_slabs + 1)
         self.cursor = ti.field(ti.i32, self.n_slabs)
         self.n_binned = ti.field(ti.i32, ())
         self.extent = ti.Vector.field(s.st.dim, float, 2)  # lowest and highest particle position
 
-    def build(self, stencil_base, p2g_particle):
-        """Compile `self.rebin` (a kernel) and return the coloured P2G loop, a ti.func(dt, dx, D_inv)."""
+    def _scratch(self, fields) -> list:
+        """(field, a scratch field of its type and shape) for each per-particle field to permute."""
+        cap, made, pairs = self.s.sz.capacity, {}, []
+        for f in fields:
+            if isinstance(f, ti.MatrixField):
+                key = (f.dtype, f.n, f.m, f.ndim)
+                if key not in made:
+                    made[key] = (ti.Matrix.field(f.n, f.m, f.dtype, cap) if f.ndim == 2
+                                 else ti.Vector.field(f.n, f.dtype, cap))
+            else:
+                key = (f.dtype,)
+                made.setdefault(key, ti.field(f.dtype, cap))
+            pairs.append((f, made[key]))
+        return pairs
+
+    def build(self, stencil_base, p2g_particle, particle_state):
+        """Compile `self.rebin` (a kernel) and return the coloured P2G loop, a ti.func(dt, dx, D_inv);
+        `particle_state` lists every per-particle field the binning moves."""
         s, dim = self.s, self.s.st.dim
+        pairs = self._scratch(particle_state)
         x, n_active, max_c = s.x, s.n_active, s.max_c
         extent = self.extent
         order, key, slab_start, cursor, n_binned, n_slabs = (self.order, self.key, self.slab_start, self.cursor,
@@ -42,7 +65,8 @@ class Scatter:
         @ti.kernel
         def rebin():
             """Sort the active particles into slabs along the axis of their largest extent (stable: within a
-            slab by index), so the binning, and with it the order of the scatter's sums, is deterministic."""
+            slab by pool slot), and move them there, so the binning, and with it the order of the scatter's
+            sums, is deterministic."""
             n = n_active[None]
             extent[0] = ti.Vector([1e30] * dim)
             extent[1] = ti.Vector([-1e30] * dim)
@@ -74,6 +98,11 @@ class Scatter:
                 k = key[p]
                 order[cursor[k]] = p
                 cursor[k] += 1
+            for q in ti.static(range(len(pairs))):  # every per-particle field into slab order
+                for j in range(n):
+                    pairs[q][1][j] = pairs[q][0][order[j]]
+                for j in range(n):
+                    pairs[q][0][j] = pairs[q][1][j]
             n_binned[None] = n
 
         self.rebin = rebin
@@ -86,7 +115,7 @@ class Scatter:
                     sl = 2 * k + color
                     c2 = 0.0  # the slab's largest squared wave speed: one atomic per slab, not per particle
                     for j in range(slab_start[sl], slab_start[sl + 1]):
-                        c2 = ti.max(c2, p2g_particle(order[j], dt, dx, D_inv, False))
+                        c2 = ti.max(c2, p2g_particle(j, dt, dx, D_inv, False))
                     ti.atomic_max(max_c[None], c2)
 
         return p2g_colored

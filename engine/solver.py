@@ -58,6 +58,7 @@ class Solver:
         self.obj = ti.field(ti.i32, cap)
         self.kind = ti.field(ti.i32, cap)
         self.birth = ti.field(float, cap)
+        self.pid = ti.field(ti.i32, cap)  # the particle in each pool slot (binning moves particles between slots)
         self.n_active = ti.field(ti.i32, ())
         self.obj_param = ti.Vector.field(N_PARAMS, float, sz.n_objects)
         self.grid_v = ti.Vector.field(dim, float, sz.grid)
@@ -87,6 +88,11 @@ class Solver:
         self.order, self.slab_start, self.n_binned = self.scatter.order, self.scatter.slab_start, self.scatter.n_binned
         self.n_slabs = self.scatter.n_slabs
         self.stepped = False  # set by the first substep (which compiles the kernel)
+        # every per-particle field of the stepping state (what binning moves between pool slots)
+        self.particle_state = [f for f in (self.x, self.v, self.C, self.F, self.J,
+                                           *(getattr(self, a) for a in st.aux_states), self.plastic_work,
+                                           self.mass, self.vol, self.obj, self.kind, self.birth, self.pid)
+                               if f is not None]
         self._build()
 
     def _build(self) -> None:
@@ -94,7 +100,7 @@ class Solver:
         mat = build_material_funcs(self)
         tr = build_transfer(self, mat.constitutive)
         colored = st.scatter == "colored"
-        p2g_colored = self.scatter.build(tr.stencil_base, tr.p2g_particle) if colored else None
+        p2g_colored = self.scatter.build(tr.stencil_base, tr.p2g_particle, self.particle_state) if colored else None
         self.substep = build_substep(self, tr, p2g_colored)
         self.rebin = self.scatter.rebin if colored else None
         self.frame.build(mat)
@@ -110,6 +116,7 @@ class Solver:
         dim = st.dim
         x, v, C, F, J, pw = self.x, self.v, self.C, self.F, self.J, self.plastic_work
         mass, vol, obj, kind, birth, n_active = self.mass, self.vol, self.obj, self.kind, self.birth, self.n_active
+        pid = self.pid
         aux_fields = [getattr(self, a) for a in st.aux_states]
         aux_inits = [next(sp.aux_init for sp in st.specs if sp.aux == a) for a in st.aux_states]
         n_binned, slab_start, n_slabs, check = self.n_binned, self.slab_start, self.n_slabs, self.check
@@ -129,6 +136,7 @@ class Solver:
                 obj[p] = objs[p]
                 kind[p] = kinds_[p]
                 birth[p] = 0.0
+                pid[p] = p
                 C[p] = ti.zero(C[p])
                 if ti.static(st.has_F):
                     F[p] = ti.Matrix.identity(float, dim)
@@ -141,8 +149,7 @@ class Solver:
             n_active[None] = n
             n_binned[None] = 0
 
-        pool = [f for f in (x, v, C, F, J, *aux_fields, pw, mass, vol, obj, kind, birth, stress_out, self.order,
-                            self.scatter.key) if f is not None]
+        pool = [*self.particle_state, stress_out, self.order, self.scatter.key]
         grids = [f for f in (self.grid_v, self.grid_m, self.grid_v0) if f is not None]
 
         @ti.kernel

@@ -7,7 +7,7 @@ import numpy as np
 from .materials import AUX_STATES
 
 STATE_FIELDS = ("x", "v", "C", "F", "J", *AUX_STATES, "plastic_work", "mass", "vol", "obj", "kind", "birth",
-                "order", "slab_start", "n_active", "n_binned")
+                "pid", "order", "slab_start", "n_active", "n_binned")
 STATE_SCALARS = ("t", "step_count", "_injected", "_last_dt", "_travel", "_n_binned", "_n_active",
                  "_energy_scale")
 

@@ -79,4 +79,7 @@ def test_metal_ball_scene_stays_dented_where_the_elastic_ball_springs_back():
     assert aspect["elastic"] > 0.9  # the elastic ball of the same E is round again
     assert d["plastic"] > 0
     state = sim.state()  # the hardening variable is checkpointed with the rest of the particle state
-    np.testing.assert_array_equal(state["field.eps_p"][: sim.n_active], eps_p.astype(np.float32))
+    n = sim.n_active
+    saved = np.empty(n, np.float32)
+    saved[state["field.pid"][:n]] = state["field.eps_p"][:n]  # pool slots -> particles
+    np.testing.assert_array_equal(saved, eps_p.astype(np.float32))

@@ -1,6 +1,8 @@
 """The CPU scatter's re-binning on the device (engine/scatter.py): every active particle in exactly one
-slab, slabs along the axis of largest extent, each particle in the slab of its own P2G stencil base, and
-the order within a slab by particle index (so the scatter's sums are deterministic)."""
+slab, slabs along the axis of largest extent, each particle in the slab of its own P2G stencil base, the
+particles themselves moved into slab order (each slot's pid names its particle) and the order within a
+slab that of the slots before (so the scatter's sums are deterministic), with the state a reader sees,
+in particle order, unchanged by the move."""
 
 import numpy as np
 
@@ -16,22 +18,33 @@ def block(lo, size, n, material, name):
                        volume=size[0] * size[1])
 
 
-def check_binning(sim):
+def rebin_and_check(sim):
+    """Re-bin `sim` and check the binning; returns the slab axis."""
     s = sim.solver
     n = sim.n_active
-    x = sim.particles(("x",))["x"][:n]
-    order = s.order.to_numpy()[:n]
+    seen = sim.particles(("x", "v", "C", "F"))
+    static = sim.static_particle_data()
+    slot_before = np.empty(n, int)
+    slot_before[s.pid.to_numpy()[:n]] = np.arange(n)  # each particle's slot before this binning
+    sim._rebin()
+    pid = s.pid.to_numpy()[:n]
+    x = s.x.to_numpy()[:n]  # the pool, slot by slot
     start = s.slab_start.to_numpy()
     assert s.n_binned[None] == n
-    assert sorted(order.tolist()) == list(range(n))  # a permutation of the active particles
+    assert sorted(pid.tolist()) == list(range(n))  # the slots hold every active particle once
     assert start[0] == 0 and start[-1] == n and np.all(np.diff(start) >= 0)
     axis = int(np.argmax(np.ptp(x, axis=0)))
     dom = sim.domain
     base = np.floor((x[:, axis] + dom.padding * dom.dx) / dom.dx - 0.5).astype(int)  # quadratic stencil
     for k in range(len(start) - 1):
-        members = order[start[k]:start[k + 1]]
-        assert np.all(np.diff(members) > 0)  # stable: by index within a slab
+        members = slice(start[k], start[k + 1])
+        assert np.all(np.diff(slot_before[pid[members]]) > 0)  # stable: in the order of the slots before
         assert np.all(base[members] // SLAB_WIDTH == k), f"slab {k} holds particles of other slabs"
+    after = sim.particles(("x", "v", "C", "F"))
+    for name, a in seen.items():  # a reader sees the same particles in the same order
+        assert np.array_equal(a, after[name], equal_nan=True), name
+    for name, a in static.items():
+        assert np.array_equal(a, sim.static_particle_data()[name], equal_nan=True), name
     return axis
 
 
@@ -39,13 +52,13 @@ def test_rebin_sorts_particles_into_slabs_along_the_widest_axis():
     wide = [block((0.05, 0.05), (0.9, 0.2), (60, 12), Elastic(E=1e5), "plate"),
             block((0.3, 0.4), (0.2, 0.2), (12, 12), Elastic(E=2e5), "drop")]
     sim = Simulation(Domain(dim=2, size=(1.0, 1.0), n_grid=64), wide)
-    assert check_binning(sim) == 0
+    assert rebin_and_check(sim) == 0
+    assert not np.array_equal(sim.solver.pid.to_numpy()[:sim.n_active], np.arange(sim.n_active))  # moved
     tall = [block((0.05, 0.05), (0.2, 0.9), (12, 60), Elastic(E=1e5), "column")]
     sim = Simulation(Domain(dim=2, size=(1.0, 1.0), n_grid=64), tall)
-    assert check_binning(sim) == 1
+    assert rebin_and_check(sim) == 1
     sim.advance(0.05)  # the particles moved; a fresh binning is again exact
-    sim._rebin()
-    assert check_binning(sim) == 1
+    assert rebin_and_check(sim) == 1
 
 
 def test_emitted_particles_are_binned_once_rebinned():
@@ -54,5 +67,5 @@ def test_emitted_particles_are_binned_once_rebinned():
     sim = Simulation(Domain(dim=2, size=(1.0, 1.0), n_grid=48), [], emitters=[jet])
     sim.advance(0.05)
     assert sim.n_active > 50
-    sim._rebin()
-    check_binning(sim)
+    rebin_and_check(sim)
+    assert np.all(np.diff(sim.static_particle_data()["birth"][:sim.n_active]) >= 0)  # particles in birth order

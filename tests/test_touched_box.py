@@ -16,7 +16,7 @@ def _corner_block(boundary: str) -> Simulation:
     spin = np.stack([-(pos[:, 1] - 0.03), pos[:, 0] - 0.04], axis=1) * 20.0 + [-0.3, -0.5]
     block = ParticleSet("block", pos, make_material("elastic", E=2e5, nu=0.3), volume=0.0036, velocities=spin)
     return Simulation(Domain(dim=2, size=(1.0, 1.0), n_grid=128), [block], walls=Walls.all("sticky"),
-                      numerics=Numerics(boundary=boundary), threads=1)
+                      numerics=Numerics(boundary=boundary))
 
 
 def _steps(sim: Simulation, n: int, garbage: bool) -> dict:
