@@ -96,7 +96,7 @@ class FramePass:
                     if ti.static(st.plastic):
                         acc[DI["plastic"]] += ti.cast(pw[p], ti.f64)
                     acc[DI["mass"]] += m
-                    acc[DI["max_speed"]] = ti.max(acc[DI["max_speed"]], vp.norm())
+                    acc[DI["max_speed"]] = ti.max(acc[DI["max_speed"]], vp.norm_sqr())  # root taken once, below
                     for d in ti.static(range(dim)):
                         acc[DI["px"] + d] += m * vp[d]
                     # angular momentum about the origin, with the affine spin term where the transfer carries
@@ -146,45 +146,49 @@ class FramePass:
                 for o in range(n_obj_f[None]):
                     for k in ti.static(range(n_per)):
                         part_obj[b, o, k] = acc_o[o, k]
-            for i in range(N_DIAG):  # partials in block order
-                tot = ti.cast(0.0, ti.f64)
-                if i == DI["min_J"]:
-                    tot = 1e30
-                elif i == DI["max_J"]:
-                    tot = -1e30
-                for b in range(nb):
+            ti.loop_config(serialize=True)  # the partials in block order: one small task, not nine
+            for _ in range(1):
+                for i in range(N_DIAG):  # partials in block order
+                    tot = ti.cast(0.0, ti.f64)
                     if i == DI["min_J"]:
-                        tot = ti.min(tot, part[b, i])
-                    elif i == DI["max_J"] or i == DI["max_speed"]:
-                        tot = ti.max(tot, part[b, i])
-                    else:
-                        tot += part[b, i]
-                frame_buf[row, i] = tot
-            for o, k in ti.ndrange(n_obj_f[None], n_per):
-                tot = ti.cast(0.0, ti.f64)
-                if k >= 1 + 2 * dim:
-                    tot = ti.select(k >= 1 + 3 * dim, -1e30, 1e30)
-                for b in range(nb):
-                    if k >= 1 + 3 * dim:
-                        tot = ti.max(tot, part_obj[b, o, k])
-                    elif k >= 1 + 2 * dim:
-                        tot = ti.min(tot, part_obj[b, o, k])
-                    else:
-                        tot += part_obj[b, o, k]
-                frame_buf[row, N_DIAG + o * n_per + k] = tot
-            for i in ti.static(range(len(CHECK_PARTS))):
-                tot = ti.cast(ti.static(CHECK_START[i]), ti.f64)
-                for b in range(nb):
-                    if ti.static(i in (0, 3)):
-                        tot += part_ck[b, i]
-                    elif ti.static(i == 6):
-                        tot = ti.max(tot, part_ck[b, i])
-                    else:
-                        tot = ti.min(tot, part_ck[b, i])
-                frame_buf[row, n_out + CHECK_COLUMN[i]] = tot
-            if frame_buf[row, n_out + CI["j_particle"]] > 1e29:  # J range only reported with a J failure
-                frame_buf[row, n_out + CI["min_J"]] = 1e30
-                frame_buf[row, n_out + CI["max_J"]] = -1e30
+                        tot = 1e30
+                    elif i == DI["max_J"]:
+                        tot = -1e30
+                    for b in range(nb):
+                        if i == DI["min_J"]:
+                            tot = ti.min(tot, part[b, i])
+                        elif i == DI["max_J"] or i == DI["max_speed"]:
+                            tot = ti.max(tot, part[b, i])
+                        else:
+                            tot += part[b, i]
+                    if i == DI["max_speed"]:
+                        tot = ti.sqrt(tot)
+                    frame_buf[row, i] = tot
+                for o, k in ti.ndrange(n_obj_f[None], n_per):
+                    tot = ti.cast(0.0, ti.f64)
+                    if k >= 1 + 2 * dim:
+                        tot = ti.select(k >= 1 + 3 * dim, -1e30, 1e30)
+                    for b in range(nb):
+                        if k >= 1 + 3 * dim:
+                            tot = ti.max(tot, part_obj[b, o, k])
+                        elif k >= 1 + 2 * dim:
+                            tot = ti.min(tot, part_obj[b, o, k])
+                        else:
+                            tot += part_obj[b, o, k]
+                    frame_buf[row, N_DIAG + o * n_per + k] = tot
+                for i in ti.static(range(len(CHECK_PARTS))):
+                    tot = ti.cast(ti.static(CHECK_START[i]), ti.f64)
+                    for b in range(nb):
+                        if ti.static(i in (0, 3)):
+                            tot += part_ck[b, i]
+                        elif ti.static(i == 6):
+                            tot = ti.max(tot, part_ck[b, i])
+                        else:
+                            tot = ti.min(tot, part_ck[b, i])
+                    frame_buf[row, n_out + CHECK_COLUMN[i]] = tot
+                if frame_buf[row, n_out + CI["j_particle"]] > 1e29:  # J range only reported with a J failure
+                    frame_buf[row, n_out + CI["min_J"]] = 1e30
+                    frame_buf[row, n_out + CI["max_J"]] = -1e30
 
         check = self.check
         outside_margin = 2.0
