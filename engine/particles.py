@@ -27,6 +27,7 @@ class ParticleSet:
     velocities: np.ndarray | None = None
     color: int = 0xFFFFFF
     J: np.ndarray | None = None
+    F: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         self.positions = np.ascontiguousarray(self.positions, dtype=np.float64)
@@ -49,6 +50,22 @@ class ParticleSet:
                 raise ValueError(f"{self.name}: an initial J is for water only, got {self.material.type_name}")
             if self.J.shape != (self.n,) or not (np.isfinite(self.J).all() and (self.J > 0).all()):
                 raise ValueError(f"{self.name}: J must be {self.n} finite values > 0")
+        if self.F is not None:
+            self._check_F()
+
+    def _check_F(self) -> None:
+        self.F = np.ascontiguousarray(self.F, dtype=np.float64)
+        if not self.material.kind.spec.uses_F:
+            raise ValueError(f"{self.name}: an initial F is for materials with a deformation gradient, got "
+                             f"{self.material.type_name}")
+        if self.F.shape != (self.n, self.dim, self.dim):
+            raise ValueError(f"{self.name}: F must have shape {(self.n, self.dim, self.dim)}, got {self.F.shape}")
+        if not np.isfinite(self.F).all():
+            raise ValueError(f"{self.name}: F must be finite")
+        det = np.linalg.det(self.F)
+        if not (det > 0).all():
+            k = int(np.argmin(det))
+            raise ValueError(f"{self.name}: F must have det F > 0, particle {k} has {det[k]:.3g}")
 
     @property
     def n(self) -> int:

@@ -27,6 +27,8 @@ def upload(sim) -> tuple[np.ndarray, int]:
         if o.J is not None:  # compressed start: reference volume = current share / J
             js[sl] = o.J
             pv = pv / o.J
+        if o.F is not None:  # pre-deformed start: reference volume = current share / det F
+            pv = pv / np.linalg.det(o.F)
         vols[sl], ms[sl] = pv, pv * o.material.density
         objs[sl], kinds[sl] = o_id, int(o.material.kind)
         row = o.material.row()  # each material's own columns; the rest of the table row unused
@@ -38,6 +40,7 @@ def upload(sim) -> tuple[np.ndarray, int]:
     s.reset()
     s.obj_param.from_numpy(params.astype(fdt))
     s.load(xs, vs, ms, vols, objs, kinds, js, n0)
+    load_F(sim, fdt)
     s.grid_n[None] = list(sim.grid_shape)
     s.n_obj[None] = sim.n_objects
     codes, mus = sim.walls.table(dim)
@@ -53,3 +56,17 @@ def upload(sim) -> tuple[np.ndarray, int]:
              + [e.speed**2 for e in sim.emitters])
     c0 = max(m.material.p_wave_speed() for m in [*sim.objects, *sim.emitters])
     return np.array([c0**2, v2, 0.0]), n0
+
+
+def load_F(sim, fdt) -> None:
+    """Overwrite the identity F that `load` gives with the objects' initial deformation gradients."""
+    s = sim.solver
+    if s.F is None or all(o.F is None for o in sim.objects):
+        return
+    F = s.F.to_numpy()
+    i = 0
+    for o in sim.objects:
+        if o.F is not None:
+            F[i:i + o.n] = o.F
+        i += o.n
+    s.F.from_numpy(F.astype(fdt))
