@@ -133,6 +133,11 @@ CASES = [
      [], "scene.objects.block.shape", "scene.yaml"),
     ("scene-sampling-both", _scene(**{"objects.block.sampling": {"ppc": 4, "count": 10}}), [],
      "scene.objects.block.sampling.count", "scene.yaml"),
+    ("scene-self-weight-too-soft", _scene(**{"objects.block.self_weight": "confined"}), [],
+     "scene.objects.block.self_weight", "scene.yaml"),  # E = 1e3 Pa cannot hold a 0.25 m column
+    ("scene-self-weight-neo-hookean", _scene(**{"objects.block.self_weight": "confined",
+                                               "objects.block.material.model": "neo_hookean"}), [],
+     "scene.objects.block.self_weight", "scene.yaml"),
     ("scene-wall-type", _scene(walls={"default": {"type": "bouncy"}}), [], "scene.walls.default.type", "scene.yaml"),
     ("scene-wall-3d-side", _scene(walls={"front": {"type": "slip"}}), [], "scene.walls.front", "scene.yaml"),
     ("scene-color", _scene(**{"objects.block.color": "not-a-colour"}), [], "scene.objects.block.color",

@@ -7,6 +7,9 @@
 # The particles sit on a regular lattice and the slip walls act as mirror images
 # (`numerics.boundary: image`): with jittered particles and walls on their nodes only, the floor sits
 # ~0.2 dx below y = 0 and the settlement converged at order 0.3-0.7 (profile `nodes`; docs/verification.md).
+# Profile `static` starts the column in its static state instead (`self_weight: confined`: the shape is the
+# settled column and each particle gets the exact static F of the corotated law in uniaxial strain), so it
+# does not ring and the metric averages over the whole run (docs/verification.md).
 name: verification-elastic_column
 description: "elastic column: self-weight settlement and stress profile against uniaxial-strain statics"
 scene:
@@ -34,6 +37,8 @@ profiles:
     scene:
       numerics: {boundary: nodes}
       objects: {column: {sampling: {method: jitter, seed: 1}}}
+  static:  # started settled under its weight (`self_weight: confined`, the exact static F): nothing to ring
+    scene: {objects: {column: {self_weight: confined}}}
   quick:  # two periods: the coarse grids' own error (0.1-0.2 %) is above the short window's (docs/verification.md)
     scene: {time: {duration: 0.36}}
     sweep:

@@ -147,38 +147,26 @@ def wave_front(run: xr.Dataset, object: str | None = None, modulus: str = "p_wav
 
 
 # ---------------------------------------------------------------------- elastic column
-@register("elastic_column", units={"settlement_error": "1", "profile_error": "1", "stress_error": "1",
-                                   "settlement": "m", "settlement_exact": "m",
-                                   "period_error": "1"})
-def elastic_column(run: xr.Dataset, object: str | None = None, periods: int | None = None,
-                   layers: int = 8) -> dict[str, float]:
-    """Column of height H resting on y = 0 between slip side walls, under gravity switched on at t = 0.
+def column_reference(o: dict, y0: np.ndarray, rho: float, g: float, M: float) -> tuple[np.ndarray, float]:
+    """(Y, H0): each particle's height in the unloaded column (m above its floor) and that column's height.
 
-    Static answer (uniaxial strain, M = lambda + 2 mu): u(y) = -(rho g / M) (H y - y^2 / 2), top settlement
-    rho g H^2 / (2 M), sigma_yy = -rho g (H - y). Undamped, the column oscillates about it; displacements are
-    averaged over the longest whole number of fundamental periods (every mode of the column has a whole
-    number of periods in it); the period P_h is measured from the top's ringing (`period_error` against
-    4 H / c_p). `settlement_error`: particles of the top cell layer against u at their height;
-    `profile_error`: RMS over all particles of (u_avg - u) / settlement; `stress_error`: RMS of
-    (M du/dy - sigma_yy) / (rho g H) over `layers` layers (du/dy from the layer means)."""
-    scene = scene_of(run)
-    i, _, o = object_of(run, scene, object)
-    mat = o["material"]
-    M = wave_modulus(mat, "p_wave")
-    rho, g = float(mat["density"]), abs(float(scene["gravity"][1]))
-    H = float(o["shape"]["size"][1])
-    y_bottom = float(o["position"][1]) - 0.5 * H
-    c = math.sqrt(M / rho)
-    P = 4 * H / c
-    ts = run["snapshot_time"].values.astype(float)
-    sel = run["object"].values == i
-    y_all = run["position"].isel(axis=1).values[:, sel].astype(float)
-    y0 = y_all[0] - y_bottom
-    dx = float(run.attrs["dx"])
-    top = y0 > H - dx
-    u_top = (y_all[:, top] - y_all[0, top]).mean(axis=1)
-    # the discrete column rings at its own period P_h (close to, not equal to, P): average over whole
-    # measured periods, found from the crossings of u_top about its running mean
+    Started unloaded (the default) the initial heights are Y and H0 is the shape's height. Started settled
+    (`self_weight: confined`, experiments.scene.initial_state.confined_column_F) the shape is the loaded
+    column of height h with the stretch s(y) = sqrt(1 - 2 k (h - y)), k = rho g / M; then
+    Y = (s(y) - s(0)) / k and H0 = (1 - s(0)) / k, which the static answer below maps back to y."""
+    h = float(o["shape"]["size"][1])
+    if o.get("self_weight") is None:
+        return y0, h
+    k = rho * g / M
+    s = np.sqrt(1.0 - 2.0 * k * (h - y0))
+    s0 = math.sqrt(1.0 - 2.0 * k * h)
+    return (s - s0) / k, (1.0 - s0) / k
+
+
+def whole_periods(ts: np.ndarray, u_top: np.ndarray, periods: int | None = None) -> tuple[float, float]:
+    """(window, P_h): the longest whole number of the ringing's measured periods P_h in the run, found from
+    the crossings of u_top about its running mean (the discrete column rings at its own period, close to,
+    not equal to, 4 H / c_p); `periods` fixes the number."""
     window, P_h = ts[-1], math.nan
     for _ in range(3):
         use = ts <= window + 1e-12
@@ -191,6 +179,42 @@ def elastic_column(run: xr.Dataset, object: str | None = None, periods: int | No
         if k < 1:
             raise ValueError(f"elastic_column: the run ({ts[-1]:.3g} s) is shorter than one period ({P_h:.3g} s)")
         window = k * P_h
+    return window, P_h
+
+
+@register("elastic_column", units={"settlement_error": "1", "profile_error": "1", "stress_error": "1",
+                                   "settlement": "m", "settlement_exact": "m",
+                                   "period_error": "1", "max_speed": "1"})
+def elastic_column(run: xr.Dataset, object: str | None = None, periods: int | None = None,
+                   layers: int = 8) -> dict[str, float]:
+    """Column of height H resting on y = 0 between slip side walls, under gravity switched on at t = 0.
+
+    Static answer (uniaxial strain, M = lambda + 2 mu): u(Y) = -(rho g / M) (H Y - Y^2 / 2) at the height Y in
+    the unloaded column, top settlement rho g H^2 / (2 M), sigma_yy = -rho g (H - Y) (for the corotated law
+    exact at any strain in the nominal stress). Started unloaded, the column oscillates about it;
+    displacements are averaged over the longest whole number of fundamental periods (every mode of the
+    column has a whole number of periods in it); the period P_h is measured from the top's ringing
+    (`period_error` against 4 H / c_p). Started settled (`self_weight: confined`) there is no ringing to
+    measure (`period_error` NaN) and the average is over the whole run. `settlement_error`: particles of the
+    top cell layer against u at their height; `profile_error`: RMS over all particles of (u_avg - u) /
+    settlement; `stress_error`: RMS of (M du/dY - sigma_yy) / (rho g H) over `layers` layers (du/dY from the
+    layer means); `max_speed`: the largest particle speed over the frames after t = 0, over sqrt(g H)."""
+    scene = scene_of(run)
+    i, _, o = object_of(run, scene, object)
+    mat = o["material"]
+    M = wave_modulus(mat, "p_wave")
+    rho, g = float(mat["density"]), abs(float(scene["gravity"][1]))
+    y_bottom = float(o["position"][1]) - 0.5 * float(o["shape"]["size"][1])
+    ts = run["snapshot_time"].values.astype(float)
+    sel = run["object"].values == i
+    y_all = run["position"].isel(axis=1).values[:, sel].astype(float)
+    y0, H = column_reference(o, y_all[0] - y_bottom, rho, g, M)
+    P = 4 * H / math.sqrt(M / rho)
+    dx = float(run.attrs["dx"])
+    top = y0 > H - dx
+    u_top = (y_all[:, top] - y_all[0, top]).mean(axis=1)
+    settled = o.get("self_weight") is not None
+    window, P_h = (ts[-1], math.nan) if settled else whole_periods(ts, u_top, periods)
     use = ts <= window + 1e-12
     y, tw = y_all[use], ts[use]
     # time average over [0, window] by the trapezoid rule, the last interval cut by linear interpolation
@@ -199,7 +223,7 @@ def elastic_column(run: xr.Dataset, object: str | None = None, periods: int | No
         f = (window - tw[-1]) / (ts[nxt] - tw[-1])
         y = np.vstack([y, y[-1] + f * (y_all[nxt] - y[-1])])
         tw = np.append(tw, window)
-    u = y - y[0]
+    u = y - (y_bottom + y0 if settled else y[0])
     u_avg = np.trapezoid(u, tw, axis=0) / (tw[-1] - tw[0])
     exact = -(rho * g / M) * (H * y0 - 0.5 * y0 ** 2)
     s_exact = rho * g * H * H / (2 * M)
@@ -213,7 +237,9 @@ def elastic_column(run: xr.Dataset, object: str | None = None, periods: int | No
     yc = 0.5 * (ym[1:] + ym[:-1])
     sigma = M * strain
     s_ref = -rho * g * (H - yc)
+    t, speed = run["time"].values, run["max_speed"].values.astype(float)
     return {"settlement_error": abs(settlement - s_top) / s_top,
             "profile_error": float(np.sqrt(np.mean((u_avg - exact) ** 2))) / s_exact,
             "stress_error": float(np.sqrt(np.mean((sigma - s_ref) ** 2))) / (rho * g * H),
-            "settlement": settlement, "settlement_exact": s_exact, "period_error": abs(P_h - P) / P}
+            "settlement": settlement, "settlement_exact": s_exact, "period_error": abs(P_h - P) / P,
+            "max_speed": float(np.max(speed[t > 0])) / math.sqrt(g * H)}

@@ -10,12 +10,13 @@ from typing import Any
 import numpy as np
 
 from .emission import emitter_rates
-from .initial_state import hydrostatic_J, lattice_top, top_of
+from .initial_state import confined_column_F, hydrostatic_J, lattice_top, top_of
 from .materials import make as make_material
 from .names import SIDES
 from .schema import color_int
 
-__all__ = ["build_simulation", "emitter_rates", "initial_J", "initial_velocities", "make_emitter", "particle_sets"]
+__all__ = ["build_simulation", "emitter_rates", "initial_F", "initial_J", "initial_velocities", "make_emitter",
+           "particle_sets"]
 
 
 def initial_velocities(spec: Any, name: str, x: np.ndarray) -> np.ndarray:
@@ -34,18 +35,33 @@ def initial_velocities(spec: Any, name: str, x: np.ndarray) -> np.ndarray:
     return v
 
 
+def free_top(spec: Any, name: str, x: np.ndarray) -> float:
+    """Height (m, along -gravity) of an object's free top: its highest point, or for lattice particles the
+    top of the highest row's cells."""
+    shape, g = spec.placed(name), np.asarray(spec.gravity, float)
+    if spec.objects[name].sampling.method == "lattice":
+        return lattice_top(x, g, spec.spacing(name))
+    return top_of(shape.to_world(shape.shape.hull_points()), g)
+
+
 def initial_J(spec: Any, name: str, x: np.ndarray) -> np.ndarray | None:
-    """The hydrostatic J of a water object marked `hydrostatic`: its free surface is its highest point, or
-    for lattice particles the top of the highest row's cells."""
+    """The hydrostatic J of a water object marked `hydrostatic` (its free surface: `free_top`)."""
     o = spec.objects[name]
     if not o.hydrostatic:
         return None
-    shape, g = spec.placed(name), np.asarray(spec.gravity, float)
-    if o.sampling.method == "lattice":
-        top = lattice_top(x, g, spec.spacing(name))
-    else:
-        top = top_of(shape.to_world(shape.shape.hull_points()), g)
-    return hydrostatic_J(x, top, g, o.material.density, o.material.bulk_modulus)
+    return hydrostatic_J(x, free_top(spec, name, x), np.asarray(spec.gravity, float), o.material.density,
+                         o.material.bulk_modulus)
+
+
+def initial_F(spec: Any, name: str, x: np.ndarray) -> np.ndarray | None:
+    """The static F of an elastic object marked `self_weight: confined`: a laterally confined column at rest
+    under its weight, its free top at `free_top` (experiments.scene.initial_state.confined_column_F)."""
+    o = spec.objects[name]
+    if o.self_weight is None:
+        return None
+    moduli = make_material(o.material).values()
+    return confined_column_F(x, free_top(spec, name, x), np.asarray(spec.gravity, float), o.material.density,
+                             moduli["lam"] + 2 * moduli["mu"])
 
 
 def particle_sets(spec: Any) -> list:
@@ -56,7 +72,7 @@ def particle_sets(spec: Any) -> list:
         x = spec.positions(name)
         out.append(ParticleSet(name, x.copy(), make_material(o.material), volume=spec.placed(name).measure,
                                velocities=initial_velocities(spec, name, x), color=color_int(o.color),
-                               J=initial_J(spec, name, x)))
+                               J=initial_J(spec, name, x), F=initial_F(spec, name, x)))
     return out
 
 

@@ -1,6 +1,7 @@
 """The checks of a scene that need its placed shapes and sampled particles, run when it is prepared
 (`experiments.scene.prepared`): every body lies inside the domain and has particles, velocity fields are
-finite at the particles; overlapping bodies and under one particle per cell only warn."""
+finite at the particles, a body started under its own weight (`hydrostatic`, `self_weight`) is stiff enough
+to hold it; overlapping bodies and under one particle per cell only warn."""
 
 from __future__ import annotations
 
@@ -34,6 +35,7 @@ def check_particles(scene: Any, err: Problems) -> None:
         if o.velocity_field is not None:
             for key, message in o.velocity_field.problems(dim, x):
                 err(".".join(filter(None, (f"{where}.velocity_field", key))), message)
+        check_initial_state(scene, name, x, err)
         per_cell = len(x) * dx**dim / shape.measure
         if per_cell < MIN_PPC:
             warnings.warn(f"{where}: only {per_cell:.2g} particles per cell ({len(x)} particles in "
@@ -53,3 +55,17 @@ def warn_overlaps(scene: Any) -> None:
             if inside:
                 warnings.warn(f"objects {a!r} and {b!r} overlap: {inside} particles of {a!r} lie inside {b!r}",
                               SceneWarning, stacklevel=4)
+
+
+def check_initial_state(scene: Any, name: str, x: np.ndarray, err: Problems) -> None:
+    """The initial J (`hydrostatic`) or F (`self_weight`) of an object can be formed: its modulus holds its
+    depth under its own weight."""
+    from .build import initial_F, initial_J
+
+    o = scene.objects[name]
+    for key, make in (("hydrostatic", initial_J), ("self_weight", initial_F)):
+        if getattr(o, key) not in (None, False):
+            try:
+                make(scene, name, x)
+            except ValueError as e:
+                err(f"objects.{name}.{key}", str(e))

@@ -151,6 +151,7 @@ class ObjectSpec(Strict):
     velocity_field: VelocityFieldSpec | None = None  # m/s added to the rigid motion (sine, linear, expression)
     color: str | None = None
     hydrostatic: bool = False  # water only: start pre-compressed by its own weight (a pool at rest)
+    self_weight: Literal["confined"] | None = None  # elastic (corotated) only: start settled under its weight
 
     @field_validator("color", mode="before")
     @classmethod
@@ -161,6 +162,15 @@ class ObjectSpec(Strict):
     def _hydrostatic_needs_water(self):
         if self.hydrostatic and self.material.type != "water":
             raise ValueError(f"hydrostatic: needs a water material, got {self.material.type!r}")
+        return self
+
+    @model_validator(mode="after")
+    def _self_weight_needs_corotated(self):
+        m = self.material
+        if self.self_weight is not None and (m.type != "elastic" or m.model != "corotated"):
+            got = f"{m.type} ({m.model})" if m.type == "elastic" else m.type
+            raise ValueError(f"self_weight: needs an elastic material of model corotated (its static state is "
+                             f"exact for that law), got {got!r}")
         return self
 
 
