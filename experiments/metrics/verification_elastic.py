@@ -198,7 +198,8 @@ def elastic_column(run: xr.Dataset, object: str | None = None, periods: int | No
     measure (`period_error` NaN) and the average is over the whole run. `settlement_error`: particles of the
     top cell layer against u at their height; `profile_error`: RMS over all particles of (u_avg - u) /
     settlement; `stress_error`: RMS of (M du/dY - sigma_yy) / (rho g H) over `layers` layers (du/dY from the
-    layer means); `max_speed`: the largest particle speed over the frames after t = 0, over sqrt(g H)."""
+    layer means, of the run and of the exact u alike); `max_speed`: the largest particle speed over the
+    frames after t = 0, over sqrt(g H)."""
     scene = scene_of(run)
     i, _, o = object_of(run, scene, object)
     mat = o["material"]
@@ -233,10 +234,12 @@ def elastic_column(run: xr.Dataset, object: str | None = None, periods: int | No
     idx = np.clip(np.digitize(y0, edges) - 1, 0, layers - 1)
     ym = np.array([y0[idx == j].mean() for j in range(layers)])
     um = np.array([u_avg[idx == j].mean() for j in range(layers)])
-    strain = np.diff(um) / np.diff(ym)
-    yc = 0.5 * (ym[1:] + ym[:-1])
-    sigma = M * strain
-    s_ref = -rho * g * (H - yc)
+    sigma = M * np.diff(um) / np.diff(ym)
+    # the reference through the same layer means: exact for any layout of the particles (the midpoint value
+    # -rho g (H - y_c) is exact only where every layer holds the same rows, as on the unloaded lattice; on
+    # the settled start's rows, uneven in Y, it differed by up to 5e-4 of rho g H)
+    ue = np.array([exact[idx == j].mean() for j in range(layers)])
+    s_ref = M * np.diff(ue) / np.diff(ym)
     t, speed = run["time"].values, run["max_speed"].values.astype(float)
     return {"settlement_error": abs(settlement - s_top) / s_top,
             "profile_error": float(np.sqrt(np.mean((u_avg - exact) ** 2))) / s_exact,
