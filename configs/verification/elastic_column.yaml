@@ -37,8 +37,9 @@ profiles:
     scene:
       numerics: {boundary: nodes}
       objects: {column: {sampling: {method: jitter, seed: 1}}}
-  static:  # started settled under its weight (`self_weight: confined`, the exact static F): nothing to ring
-    scene: {objects: {column: {self_weight: confined}}}
+  static:  # started settled under its weight (`self_weight: confined`, the exact static F): nothing to ring;
+    # in f64 (in f32 the positions' round-off floors the settlement error at 1e-5..1e-4: docs/verification.md)
+    scene: {numerics: {precision: f64}, objects: {column: {self_weight: confined}}}
   quick:  # two periods: the coarse grids' own error (0.1-0.2 %) is above the short window's (docs/verification.md)
     scene: {time: {duration: 0.36}}
     sweep:
