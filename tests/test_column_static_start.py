@@ -50,13 +50,14 @@ def test_static_start_stays_at_rest_and_beats_the_loaded_start(tmp_path):
     assert static["col.max_speed"] < 1e-3
     assert loaded["col.max_speed"] > 0.1
     assert math.isnan(static["col.period_error"])  # nothing rings, so no period is measured
-    # the static answer: settlement and stress profile within 2e-4 (of the settlement, of rho g H; measured
-    # 1.8e-5 and 6.7e-5), a bound the loaded start misses over two periods (1.05e-3 and 8.7e-4 measured) and
-    # over eight (its 2-6e-4 residual, docs/verification.md)
+    # the static answer: settlement, displacement profile and stress profile within 2e-4 (of the settlement,
+    # of rho g H; measured 1.8e-5, 1.1e-5, 4.6e-5), a bound the loaded start misses over two periods (1.05e-3,
+    # 8.0e-4, 8.7e-4 measured) and over eight (its 2-6e-4 residual, docs/verification.md)
     assert static["col.settlement_error"] < 2e-4
     assert static["col.stress_error"] < 2e-4
     assert static["col.profile_error"] < 2e-4
     assert loaded["col.settlement_error"] > 2e-4 and loaded["col.stress_error"] > 2e-4
+    assert loaded["col.profile_error"] > 2e-4
     # the settled shape is the loaded column: the unloaded one it came from is taller by rho g h^2 / (2 M)
     k = 1000 * G / P_WAVE_MODULUS
     h0 = (1 - math.sqrt(1 - 2 * k * 0.5)) / k
