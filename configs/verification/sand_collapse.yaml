@@ -22,7 +22,8 @@ sweep:
 metrics:
   - {name: granular_runout, as: sand}
   # the deposit's edge where it thins below 0.05 H0 (10 mm; bins of 20 mm): converges from n_grid 128 on,
-  # while the 0.995 quantile above follows a sheet 1-3 cells thick that lengthens with every refinement
+  # while the 0.995 quantile above follows a sheet about 6 mm thick (at rest from 0.6 s) that lengthens
+  # with every refinement (docs/verification.md, "Is the sheet a limit of the material model?")
   - {name: deposit_runout, as: deposit, params: {threshold: 0.05, bin: 0.02}}
   - {name: energy_drift}
 record: {fields: [position], every: 1000}
