@@ -100,7 +100,7 @@ def test_initial_F_reaches_the_solver_and_sets_the_reference_volume():
     F = np.tile(np.array([[1.0, 0.0], [0.02, 0.98]]), (len(x), 1, 1))
     mat = make_material("elastic", E=1.0e5, nu=0.3, density=1000.0)
     sim = Simulation(Domain(dim=2, size=(1.0, 1.0), n_grid=16), [ParticleSet("b", x, mat, volume=0.04, F=F)],
-                     gravity=(0.0, 0.0), threads=1)
+                     gravity=(0.0, 0.0))
     assert sim.particles(("F",))["F"][: sim.n_active] == pytest.approx(F, abs=1e-7)
     # positions and volume are the deformed state: each particle's mass is rho0 times its share / det F
     assert float(sim.solver.mass.to_numpy()[: sim.n_active].sum()) == pytest.approx(1000.0 * 0.04 / 0.98, rel=1e-6)
