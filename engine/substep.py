@@ -1,5 +1,9 @@
-"""The substep kernel of one solver: find the grid box the particles touch, clear it, P2G, (image walls:
-fold), grid update with walls, G2P.
+"""The substep kernel of one solver: the particles' stress and the grid box they touch, clear it, P2G,
+(image walls: fold), grid update with walls, G2P.
+
+The constitutive update runs in a pass of its own over blocks of particles, fully parallel, and leaves
+P2G only the scatter: the coloured slabs of the CPU scatter are few for a compact body (three for a cube
+17 nodes across), so work inside them is work the second thread often cannot share.
 
 The grid loops run over that box only (`touched_box`): the nodes of every particle's stencil, grown to the
 mirrors of the wall nodes inside it with image walls. A node outside it is neither read nor written this
@@ -37,19 +41,24 @@ def build_substep(s, tr, p2g_colored):
     fold = [folding(d) for d in range(dim)]  # image walls: fold onto the mirrors, one axis after the other
 
     @ti.func
-    def touched_box():
-        """box[0] <= node < box[1]: the nodes the particles' stencils reach (with image walls also the
-        mirrors of the wall nodes among them), in blocks of particles with one atomic per block."""
+    def stress_and_box(dt, D_inv):
+        """Every particle's constitutive update (engine.transfer.stress_particle) and the largest squared
+        wave speed; box[0] <= node < box[1]: the nodes the particles' stencils reach (with image walls also
+        the mirrors of the wall nodes among them). In blocks of particles with one atomic per block."""
         box[0] = grid_n[None]
         box[1] = ti.zero(grid_n[None])
+        max_c[None] = 0.0
         ti.loop_config(block_dim=1)
         for b in range((n_active[None] + G2P_BLOCK - 1) // G2P_BLOCK):
             lo, hi = grid_n[None], ti.zero(grid_n[None])
+            c2 = 0.0
             for p in range(b * G2P_BLOCK, ti.min(n_active[None], (b + 1) * G2P_BLOCK)):
                 base, fx = tr.stencil_base(x[p])
                 lo, hi = ti.min(lo, base), ti.max(hi, base + S)
+                c2 = ti.max(c2, tr.stress_particle(p, dt, D_inv))
             ti.atomic_min(box[0], lo)
             ti.atomic_max(box[1], hi)
+            ti.atomic_max(max_c[None], c2)
         if ti.static(images):  # a wall node's mirror lies as far inside the face as the node beyond it
             lo, hi = box[0], box[1]
             for d in ti.static(range(dim)):
@@ -75,17 +84,16 @@ def build_substep(s, tr, p2g_colored):
 
     @ti.kernel
     def substep(dt: float, maxima: ti.types.ndarray()):
-        touched_box()
-        each_node(clear, dt)
         dx = dxf[None]
         D_inv = D_inv_factor / (dx * dx)
-        max_c[None] = 0.0
+        stress_and_box(dt, D_inv)
+        each_node(clear, dt)
         if ti.static(colored):
-            p2g_colored(dt, dx, D_inv)
+            p2g_colored(dx)
         if ti.static(colored):  # the few particles not yet binned (emitted since): serially, no empty task
             ti.loop_config(serialize=True)
         for p in range(n_binned[None], n_active[None]):  # not yet binned (or GPU): atomic adds
-            ti.atomic_max(max_c[None], tr.p2g_particle(p, dt, dx, D_inv, True))
+            tr.p2g_particle(p, dx, True)
         if ti.static(images):  # fold the wall nodes onto their mirrors, one axis after the other
             for d in ti.static(range(dim)):
                 each_node(ti.static(fold[d]), dt)

@@ -58,7 +58,7 @@ def build_transfer(s, constitutive) -> SimpleNamespace:  # noqa: C901 - the tran
     apic, flip, images = st.transfer == "apic", st.transfer == "flip", st.wall_images
     weights = weights_func(quadratic)
     stencil_base = stencil_base_func(s)
-    x, v, C, mass, vol = s.x, s.v, s.C, s.mass, s.vol
+    x, v, C, mass, vol, affine_f = s.x, s.v, s.C, s.mass, s.vol, s.affine
     grid_v, grid_m, grid_v0, grid_n = s.grid_v, s.grid_m, s.grid_v0, s.grid_n
     wall_type, wall_mu, gravity, upper, pad = s.wall_type, s.wall_mu, s.gravity, s.upper, s.pad
     flip_ratio = s.flip_ratio
@@ -174,13 +174,22 @@ def build_transfer(s, constitutive) -> SimpleNamespace:  # noqa: C901 - the tran
 
     # ---------------------------------------------------------------- particles
     @ti.func
-    def p2g_particle(p, dt, dx, D_inv, atomic: ti.template()):
-        """Scatter particle p (after its constitutive update); returns its squared wave speed."""
-        base, fx, w = stencil_of(p)
+    def stress_particle(p, dt, D_inv):
+        """Particle p's constitutive update, its stress into its affine momentum (MLS-MPM: -dt V D^-1 tau,
+        plus m C with APIC) for P2G; returns its squared wave speed. A pass of its own, parallel over
+        every particle, so the scatter's coloured slabs carry only the scatter."""
         tau, c2 = constitutive(p, dt)
         affine = (-dt * vol[p] * D_inv) * tau
         if ti.static(apic):
             affine += mass[p] * C[p]
+        affine_f[p] = affine
+        return c2
+
+    @ti.func
+    def p2g_particle(p, dx, atomic: ti.template()):
+        """Scatter particle p's mass and momentum (its affine momentum from stress_particle)."""
+        base, fx, w = stencil_of(p)
+        affine = affine_f[p]
         mv = mass[p] * v[p]
         for offset in ti.static(ti.grouped(ti.ndrange(*((S,) * dim)))):
             wt = 1.0
@@ -194,7 +203,6 @@ def build_transfer(s, constitutive) -> SimpleNamespace:  # noqa: C901 - the tran
             else:
                 grid_v[node] = grid_v[node] + dmv
                 grid_m[node] = grid_m[node] + wt * mass[p]
-        return c2
 
     @ti.func
     def g2p_particle(p, dt, dx, D_inv):
@@ -223,5 +231,6 @@ def build_transfer(s, constitutive) -> SimpleNamespace:  # noqa: C901 - the tran
 
     return SimpleNamespace(stencil_base=stencil_base, stencil_of=stencil_of,
                            clear_node=clear_node,
-                           update_node=update_node, fold_node=fold_node, p2g_particle=p2g_particle,
+                           update_node=update_node, fold_node=fold_node, stress_particle=stress_particle,
+                           p2g_particle=p2g_particle,
                            g2p_particle=g2p_particle)
