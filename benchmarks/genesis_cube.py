@@ -41,21 +41,38 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 from throughput import cube_scene, timed, use_checkout  # noqa: E402
 
 SIDE, N_SIDE, LOW = 0.25, 25, (0.375, 0.2, 0.375)  # cube_scene's cube: edge, particles per edge, low corner (y up)
 E, NU, RHO, N_CELLS, DT, G = 1e5, 0.2, 1000.0, 64, 2e-4, 9.81
+PAD = 3  # grid cells beyond each wall (the engine's default Domain.padding)
 WARMUP = 20
 
 
-def cold_since(t_spawn: float) -> float:
-    return time.time() - t_spawn
+def drive(step, com, n: int, substeps: int, t_spawn: float, trace_every: int) -> dict:
+    """One substep (cold start ends there), the warm-up, then the timed substeps; `step(k)` runs k substeps
+    and returns when they are done, `com()` is the cube's centre-of-mass height. With trace_every > 0 the
+    height is also sampled every that many substeps inside the timed window (then the rate is not clean)."""
+    step(1)
+    cold = time.time() - t_spawn
+    step(WARMUP)
+    trace, done = [], 0
+    t0, c0 = time.perf_counter(), time.process_time()
+    while done < substeps:
+        k = min(trace_every or substeps, substeps - done)
+        step(k)
+        done += k
+        if trace_every:
+            trace.append([round((1 + WARMUP + done) * DT, 6), com()])
+    return dict(timed(n, substeps, t0, c0), cold=cold, substeps=substeps, com_height=com(), trace=trace)
 
 
 # ---------------------------------------------------------------- this engine (project interpreter)
-def run_engine(threads: int, substeps: int, t_spawn: float) -> dict:
+def run_engine(threads: int, substeps: int, t_spawn: float, trace_every: int) -> dict:
     import taichi as ti
 
     from engine import Simulation, TimeStepping, Walls
@@ -63,61 +80,58 @@ def run_engine(threads: int, substeps: int, t_spawn: float) -> dict:
     domain, objects, gravity, dt = cube_scene()
     sim = Simulation(domain, objects, walls=Walls.all("separate"), time=TimeStepping(fixed_dt=dt),
                      gravity=gravity, mass_model="consistent", threads=threads)
-    sim.advance(dt)
-    ti.sync()
-    cold = cold_since(t_spawn)
-    sim.advance(sim.t + WARMUP * dt)
-    ti.sync()
-    steps0 = sim.step_count
-    t0, c0 = time.perf_counter(), time.process_time()
-    sim.advance(sim.t + substeps * dt)
-    ti.sync()
-    out = timed(sim.n_active, sim.step_count - steps0, t0, c0)
-    x = sim.particles(("x",))["x"]
-    return dict(out, cold=cold, substeps=sim.step_count - steps0, dt=dt, cells=list(domain.cells),
-                nodes=list(domain.shape), com_height=float(x[:, 1].mean()), threads=threads,
-                law=f"{type(objects[0].material).__name__}({objects[0].material.model})",
-                E=objects[0].material.E, nu=objects[0].material.nu, density=objects[0].material.density)
+
+    def step(k: int) -> None:
+        n0 = sim.step_count
+        sim.advance(sim.t + k * dt)
+        ti.sync()
+        assert sim.step_count - n0 == k, f"engine ran {sim.step_count - n0} substeps, not {k}"
+
+    out = drive(step, lambda: float(sim.particles(("x",))["x"][:, 1].mean()), sim.n_active, substeps, t_spawn,
+                trace_every)
+    mat = objects[0].material
+    return dict(out, dt=dt, cells=list(domain.cells), nodes=[c + 2 * domain.padding + 2 for c in domain.cells],
+                walls_m=[0.0, domain.size[1]], threads=threads, law=f"{type(mat).__name__}({mat.model})",
+                E=mat.E, nu=mat.nu, density=mat.density)
 
 
 # ---------------------------------------------------------------- Genesis (its own interpreter)
-def run_genesis(threads: int, substeps: int, t_spawn: float) -> dict:
+def run_genesis(threads: int, substeps: int, t_spawn: float, trace_every: int) -> dict:
     os.environ["QD_NUM_THREADS"] = str(threads)  # read by gs.init
     import genesis as gs
     import quadrants as qd
 
     gs.init(backend=gs.cpu, precision="32", logging_level="warning")
-    dx = 1.0 / N_CELLS
+    # Genesis puts its walls 3 cells inside [lower_bound, upper_bound]; this engine puts them on the faces of
+    # its domain [0, 1] with 3 cells of grid beyond. Bounds 3 cells out put Genesis' walls at 0 and 1 too.
+    pad = PAD / N_CELLS
     scene = gs.Scene(
         sim_options=gs.options.SimOptions(dt=DT, substeps=1, gravity=(0.0, 0.0, -G)),
-        mpm_options=gs.options.MPMOptions(lower_bound=(0.0, 0.0, 0.0), upper_bound=(1.0, 1.0, 1.0),
+        mpm_options=gs.options.MPMOptions(lower_bound=(-pad,) * 3, upper_bound=(1.0 + pad,) * 3,
                                           grid_density=N_CELLS, particle_size=SIDE / N_SIDE),
         show_viewer=False)
-    # Genesis is z-up: the engine's (x, y, z) low corner is Genesis' (x, z, y)
-    low = (LOW[0], LOW[2], LOW[1])
+    low = (LOW[0], LOW[2], LOW[1])  # Genesis is z-up: the engine's (x, y, z) is Genesis' (x, z, y)
     cube = scene.add_entity(
         material=gs.materials.MPM.Elastic(E=E, nu=NU, rho=RHO, model="corotation", sampler="regular"),
         morph=gs.morphs.Box(lower=low, upper=tuple(v + SIDE for v in low)))
     scene.build()
-    scene.step()
-    qd.sync()
-    cold = cold_since(t_spawn)
-    for _ in range(WARMUP):
-        scene.step()
-    qd.sync()
-    t0, c0 = time.perf_counter(), time.process_time()
-    for _ in range(substeps):
-        scene.step()
-    qd.sync()
     solver = scene.sim.mpm_solver
-    out = timed(cube.n_particles, substeps, t0, c0)
-    pos = cube.get_particles_pos().cpu().numpy().reshape(-1, 3)
+
+    def step(k: int) -> None:
+        for _ in range(k):
+            scene.step()
+        qd.sync()
+
+    def com() -> float:
+        return float(cube.get_particles_pos().cpu().numpy().reshape(-1, 3)[:, 2].mean())
+
+    out = drive(step, com, cube.n_particles, substeps, t_spawn, trace_every)
     mat = cube.material
-    return dict(out, cold=cold, substeps=substeps, dt=scene.sim.substep_dt, cells=[N_CELLS] * 3,
-                nodes=[int(n) for n in solver._grid_res], com_height=float(pos[:, 2].mean()),
+    return dict(out, dt=scene.sim.substep_dt, cells=[int(c) - 1 - 2 * PAD for c in solver._grid_res],
+                nodes=[int(c) for c in solver._grid_res],
+                walls_m=[float(solver.boundary.lower[2]), float(solver.boundary.upper[2])],
                 threads=int(qd.lang.impl.current_cfg().cpu_max_num_threads),
-                law=f"{type(mat).__name__}({mat.model})", E=mat.E, nu=mat.nu, density=mat.rho,
-                boundary_padding_cells=round(solver.boundary_padding / dx), dx=solver._dx)
+                law=f"{type(mat).__name__}({mat.model})", E=mat.E, nu=mat.nu, density=mat.rho)
 
 
 # ---------------------------------------------------------------- driver
@@ -126,9 +140,10 @@ def has_genesis(python: str) -> bool:
     return subprocess.run([python, "-c", probe], capture_output=True, check=False).returncode == 0
 
 
-def measure(side: str, python: str, threads: int, substeps: int, empty_caches: bool = False) -> dict:
+def measure(side: str, python: str, threads: int, substeps: int, empty_caches: bool = False,
+            trace_every: int = 0) -> dict:
     cmd = [python, __file__, "--worker", side, "--threads", str(threads), "--substeps", str(substeps),
-           "--tree", str(HERE.parent)]
+           "--trace-every", str(trace_every), "--tree", str(HERE.parent)]
     env = dict(os.environ)
     with tempfile.TemporaryDirectory(prefix="cold_cache_") as tmp:
         if empty_caches:  # Taichi's and quadrants' offline kernel caches, Genesis' own cache
@@ -153,16 +168,34 @@ def same_scene(a: dict, b: dict) -> list[str]:
     """What differs between the two sides' scenes (empty when alike)."""
     diffs = [f"{k}: engine {a[k]} vs genesis {b[k]}" for k in ("n", "substeps", "cells", "E", "nu", "density")
              if a[k] != b[k]]
-    if abs(a["dt"] - b["dt"]) > 1e-12:
-        diffs.append(f"dt: engine {a['dt']} vs genesis {b['dt']}")
+    for k in ("dt", "walls_m"):
+        x, y = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (a[k], b[k]))
+        if x.shape != y.shape or not np.allclose(x, y, rtol=0, atol=1e-6):
+            diffs.append(f"{k}: engine {a[k]} vs genesis {b[k]}")
     return diffs
 
 
-def row_line(side: str, threads: int, runs: list[dict], ratio: float | None) -> str:
-    r = runs[0]
-    return (f"{side:<8} {threads:>7} {r['n']:>9} {median(runs, 'rate'):>10.3e} {median(runs, 'cpu_wall'):>8.2f} "
-            f"{median(runs, 'cold'):>7.1f} {median(runs, 'com_height'):>9.4f} "
-            f"{'' if ratio is None else format(ratio, '.2f'):>6}")
+def describe(e: dict, g: dict, substeps: int) -> list[str]:
+    t_land = (2 * LOW[1] / G) ** 0.5  # free fall of the cube's base onto the floor wall at height 0
+    return [
+        f"scene: {e['n']} vs {g['n']} particles, {e['cells']} vs {g['cells']} cells between the walls "
+        f"({e['nodes']} vs {g['nodes']} grid nodes), floor/ceiling walls at {e['walls_m']} vs {g['walls_m']} m, "
+        f"dt {e['dt']:g} vs {g['dt']:g} s, {e['substeps']} vs {g['substeps']} timed substeps, {e['law']} vs "
+        f"{g['law']}, E {e['E']:g} vs {g['E']:g} Pa, nu {e['nu']} vs {g['nu']}, density {e['density']:g} vs "
+        f"{g['density']:g} kg/m^3 (engine vs Genesis)",
+        f"centre-of-mass height: start {LOW[1] + SIDE / 2:.4f} m, at rest on the floor {SIDE / 2:.4f} m; after "
+        f"{(1 + WARMUP + substeps) * DT:.3f} s (landing at {t_land:.3f} s): engine {e['com_height']:.4f} m, "
+        f"genesis {g['com_height']:.4f} m"]
+
+
+def print_trace(e: dict, g: dict) -> None:
+    print(f"{'t [s]':>7} {'engine com_y':>12} {'genesis com_y':>13} {'difference':>10}")
+    for (t, ye), (_, yg) in zip(e["trace"], g["trace"], strict=True):
+        print(f"{t:>7.3f} {ye:>12.4f} {yg:>13.4f} {ye - yg:>10.4f}")
+
+
+def slim(run: dict) -> dict:
+    return {k: run[k] for k in ("rate", "cpu_wall", "cold", "com_height", "threads")}
 
 
 def main(argv=None) -> int:
@@ -174,17 +207,19 @@ def main(argv=None) -> int:
     ap.add_argument("--substeps", type=int, default=1200,
                     help="timed substeps after 20 warm-up ones (default 1200: the fall and the landing)")
     ap.add_argument("--no-empty-cache", action="store_true", help="skip the cold starts with empty kernel caches")
+    ap.add_argument("--trace", type=int, default=0, metavar="K",
+                    help="also run each side once more (untimed) printing the centre-of-mass height every K "
+                         "substeps, side by side")
     ap.add_argument("--worker", choices=["engine", "genesis"], help=argparse.SUPPRESS)
     ap.add_argument("--tree", help=argparse.SUPPRESS)
     ap.add_argument("--spawned", type=float, help=argparse.SUPPRESS)
+    ap.add_argument("--trace-every", type=int, default=0, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.worker:
         if args.worker == "engine":
             use_checkout(args.tree)
-            res = run_engine(args.threads[0], args.substeps, args.spawned)
-        else:
-            res = run_genesis(args.threads[0], args.substeps, args.spawned)
-        print(json.dumps(res))
+        run = run_engine if args.worker == "engine" else run_genesis
+        print(json.dumps(run(args.threads[0], args.substeps, args.spawned, args.trace_every)))
         return 0
 
     genesis_python = args.genesis_python or sys.executable
@@ -194,7 +229,7 @@ def main(argv=None) -> int:
     load_before = load()
     print(f"load average before: {' '.join(map(str, load_before))}  ({os.cpu_count()} cores)")
     print(f"{'side':<8} {'threads':>7} {'particles':>9} {'rate':>10} {'cpu/wall':>8} {'cold':>7} "
-          f"{'com_y [m]':>9} {'ratio':>6}")
+          f"{'com_y [m]':>9} {'engine/genesis':>14}")
     pythons = {"engine": sys.executable, "genesis": genesis_python}
     rows, first = [], {}
     for threads in args.threads:
@@ -203,15 +238,14 @@ def main(argv=None) -> int:
             for side in runs:
                 runs[side].append(measure(side, pythons[side], threads, args.substeps))
         first = first or {side: r[0] for side, r in runs.items()}
-        diffs = same_scene(runs["engine"][0], runs["genesis"][0])
-        if diffs:
-            print("scenes differ: " + "; ".join(diffs))
         ratio = median(runs["engine"], "rate") / median(runs["genesis"], "rate")
         for side, r in runs.items():
-            print(row_line(side, threads, r, ratio if side == "engine" else None), flush=True)
+            shown = format(ratio, ".2f") if side == "engine" else ""
+            print(f"{side:<8} {threads:>7} {r[0]['n']:>9} {median(r, 'rate'):>10.3e} {median(r, 'cpu_wall'):>8.2f} "
+                  f"{median(r, 'cold'):>7.1f} {median(r, 'com_height'):>9.4f} {shown:>14}", flush=True)
             rows.append({"side": side, "threads": threads, "particles": r[0]["n"], "rate": median(r, "rate"),
                          "cpu_wall": median(r, "cpu_wall"), "cold_s": median(r, "cold"),
-                         "com_height_m": median(r, "com_height"), "runs": r,
+                         "com_height_m": median(r, "com_height"), "runs": [slim(x) for x in r],
                          "engine_over_genesis": ratio if side == "engine" else None})
     cold_empty = {}
     if not args.no_empty_cache:
@@ -220,19 +254,17 @@ def main(argv=None) -> int:
         print(f"cold start with empty kernel caches, {args.threads[0]} thread(s): "
               f"engine {cold_empty['engine']:.1f} s, genesis {cold_empty['genesis']:.1f} s")
     e, g = first["engine"], first["genesis"]
-    t_fall = ((LOW[1] - 3 / N_CELLS) * 2 / G) ** 0.5
-    print(f"scene: {e['n']} vs {g['n']} particles, {e['cells']} vs {g['cells']} cells ({e['nodes']} vs {g['nodes']} "
-          f"nodes), dt {e['dt']:g} vs {g['dt']:g} s, {e['substeps']} vs {g['substeps']} timed substeps, "
-          f"{e['law']} vs {g['law']}, E {e['E']:g} vs {g['E']:g} Pa, nu {e['nu']} vs {g['nu']}, "
-          f"density {e['density']:g} vs {g['density']:g} kg/m^3; Genesis walls {g['boundary_padding_cells']} cells in")
-    t_end = (1 + WARMUP + args.substeps) * DT
-    print(f"centre of mass height: start {LOW[1] + SIDE / 2:.4f} m, resting on the floor wall "
-          f"{3 / N_CELLS + SIDE / 2:.4f} m, after {t_end:.3f} s (landing at {t_fall:.3f} s): "
-          f"engine {e['com_height']:.4f} m, genesis {g['com_height']:.4f} m")
+    diffs = same_scene(e, g)
+    print("\n".join(describe(e, g, args.substeps) + [f"scenes differ: {'; '.join(diffs)}" if diffs else
+                                                      "scenes alike: particles, cells, walls, dt, substeps, law"]))
+    if args.trace:
+        traced = {side: measure(side, pythons[side], args.threads[0], args.substeps, trace_every=args.trace)
+                  for side in ("engine", "genesis")}
+        print_trace(traced["engine"], traced["genesis"])
     load_after = load()
     print(f"load average after: {' '.join(map(str, load_after))}")
     print(json.dumps({"unit": "particle-substeps/s", "load_before": load_before, "load_after": load_after,
-                      "cores": os.cpu_count(), "scene_differences": same_scene(e, g), "rows": rows,
+                      "cores": os.cpu_count(), "scene_differences": diffs, "rows": rows,
                       "cold_empty_cache_s": cold_empty}))
     return 0
 
