@@ -18,12 +18,16 @@ process; the two sides alternate, and the median of the repeats is reported per 
 - cpu/wall: CPU time over wall time of the timed substeps (how many cores were really busy),
 - cold: seconds from the process's start to the end of its first substep (imports, scene build, kernel
   compilation or cache load), with the kernel caches as found; once per side also with empty caches,
+- per cpu-s: the rate over CPU/wall, particle-substeps per CPU-second (less sensitive to other load),
 - engine / Genesis: the ratio of the rates,
-- the centre-of-mass height after the timed substeps (both cubes must have fallen and be resting on the
-  floor wall; a free fall through it would put it far lower).
+- the centre-of-mass height after the timed substeps (both cubes have fallen and landed on the floor wall
+  by then; `--trace K` also prints both heights every K substeps, side by side, from an untimed run).
+
+The two scenes are checked alike (particle count, cells between the walls, wall positions, dt, timed
+substeps, material law and parameters) from what each side reports; a difference is printed.
 
     python benchmarks/genesis_cube.py --genesis-python /work/genesis-venv/bin/python
-    python benchmarks/genesis_cube.py --genesis-python PY --threads 1 2 4 --repeats 5 --substeps 1500
+    python benchmarks/genesis_cube.py --genesis-python PY --trace 100 --threads 1 2 4 --repeats 5
 
 Without Genesis (no `--genesis-python` and no `genesis` in this interpreter) it prints one line saying so
 and exits 0. The load average is printed before and after; the last line printed is one JSON object.
@@ -189,13 +193,13 @@ def describe(e: dict, g: dict, substeps: int) -> list[str]:
 
 
 def print_trace(e: dict, g: dict) -> None:
-    print(f"{'t [s]':>7} {'engine com_y':>12} {'genesis com_y':>13} {'difference':>10}")
+    print(f"{'t [s]':>7} {'engine com_y [m]':>16} {'genesis com_y [m]':>17} {'difference [m]':>14}")
     for (t, ye), (_, yg) in zip(e["trace"], g["trace"], strict=True):
-        print(f"{t:>7.3f} {ye:>12.4f} {yg:>13.4f} {ye - yg:>10.4f}")
+        print(f"{t:>7.3f} {ye:>16.5f} {yg:>17.5f} {ye - yg:>14.1e}")
 
 
 def slim(run: dict) -> dict:
-    return {k: run[k] for k in ("rate", "cpu_wall", "cold", "com_height", "threads")}
+    return {k: run[k] for k in ("rate", "cpu_wall", "cpu_rate", "cold", "com_height", "threads")}
 
 
 def main(argv=None) -> int:
@@ -229,22 +233,25 @@ def main(argv=None) -> int:
     load_before = load()
     print(f"load average before: {' '.join(map(str, load_before))}  ({os.cpu_count()} cores)")
     print(f"{'side':<8} {'threads':>7} {'particles':>9} {'rate':>10} {'cpu/wall':>8} {'cold':>7} "
-          f"{'com_y [m]':>9} {'engine/genesis':>14}")
+          f"{'per cpu-s':>10} {'com_y [m]':>9} {'engine/genesis':>14}")
     pythons = {"engine": sys.executable, "genesis": genesis_python}
     rows, first = [], {}
     for threads in args.threads:
         runs = {"engine": [], "genesis": []}
         for _ in range(args.repeats):  # alternate so drifts in machine load hit both sides alike
             for side in runs:
-                runs[side].append(measure(side, pythons[side], threads, args.substeps))
+                run = measure(side, pythons[side], threads, args.substeps)
+                runs[side].append(dict(run, cpu_rate=run["rate"] / run["cpu_wall"]))
         first = first or {side: r[0] for side, r in runs.items()}
         ratio = median(runs["engine"], "rate") / median(runs["genesis"], "rate")
         for side, r in runs.items():
             shown = format(ratio, ".2f") if side == "engine" else ""
             print(f"{side:<8} {threads:>7} {r[0]['n']:>9} {median(r, 'rate'):>10.3e} {median(r, 'cpu_wall'):>8.2f} "
-                  f"{median(r, 'cold'):>7.1f} {median(r, 'com_height'):>9.4f} {shown:>14}", flush=True)
+                  f"{median(r, 'cold'):>7.1f} {median(r, 'cpu_rate'):>10.3e} {median(r, 'com_height'):>9.4f} "
+                  f"{shown:>14}", flush=True)
             rows.append({"side": side, "threads": threads, "particles": r[0]["n"], "rate": median(r, "rate"),
                          "cpu_wall": median(r, "cpu_wall"), "cold_s": median(r, "cold"),
+                         "rate_per_cpu_second": median(r, "cpu_rate"),
                          "com_height_m": median(r, "com_height"), "runs": [slim(x) for x in r],
                          "engine_over_genesis": ratio if side == "engine" else None})
     cold_empty = {}
