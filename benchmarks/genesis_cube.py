@@ -23,6 +23,9 @@ process; the two sides alternate, and the median of the repeats is reported per 
 - the centre-of-mass height after the timed substeps (both cubes have fallen and landed on the floor wall
   by then; `--trace K` also prints both heights every K substeps, side by side, from an untimed run).
 
+`--profile` runs each side once more with its kernel profiler (Taichi's, quadrants') and prints the time
+per kernel (the engine's substep is one kernel: its tasks are numbered in code order).
+
 The two scenes are checked alike (particle count, cells between the walls, wall positions, dt, timed
 substeps, material law and parameters) from what each side reports; a difference is printed.
 
@@ -145,10 +148,10 @@ def has_genesis(python: str) -> bool:
 
 
 def measure(side: str, python: str, threads: int, substeps: int, empty_caches: bool = False,
-            trace_every: int = 0) -> dict:
+            trace_every: int = 0, profile: bool = False) -> dict:
     cmd = [python, __file__, "--worker", side, "--threads", str(threads), "--substeps", str(substeps),
-           "--trace-every", str(trace_every), "--tree", str(HERE.parent)]
-    env = dict(os.environ)
+           "--trace-every", str(trace_every), "--tree", str(HERE.parent)] + (["--profile"] if profile else [])
+    env = dict(os.environ, **({"TI_KERNEL_PROFILER": "1", "QD_KERNEL_PROFILER": "1"} if profile else {}))
     with tempfile.TemporaryDirectory(prefix="cold_cache_") as tmp:
         if empty_caches:  # Taichi's and quadrants' offline kernel caches, Genesis' own cache
             env.update(TI_OFFLINE_CACHE_FILE_PATH=f"{tmp}/ti", QD_OFFLINE_CACHE_FILE_PATH=f"{tmp}/qd",
@@ -157,7 +160,10 @@ def measure(side: str, python: str, threads: int, substeps: int, empty_caches: b
                              env=env, check=False)
     if out.returncode != 0:
         raise RuntimeError(f"{side} worker ({threads} threads) failed:\n{out.stderr[-3000:]}")
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    lines = out.stdout.strip().splitlines()
+    if profile:
+        print(f"{side}, {threads} thread(s), {substeps} timed substeps:\n" + "\n".join(lines[:-1]))
+    return json.loads(lines[-1])
 
 
 def median(runs: list[dict], key: str) -> float:
@@ -214,6 +220,8 @@ def main(argv=None) -> int:
     ap.add_argument("--trace", type=int, default=0, metavar="K",
                     help="also run each side once more (untimed) printing the centre-of-mass height every K "
                          "substeps, side by side")
+    ap.add_argument("--profile", action="store_true",
+                    help="also run each side once more with its kernel profiler and print the time per kernel")
     ap.add_argument("--worker", choices=["engine", "genesis"], help=argparse.SUPPRESS)
     ap.add_argument("--tree", help=argparse.SUPPRESS)
     ap.add_argument("--spawned", type=float, help=argparse.SUPPRESS)
@@ -223,7 +231,11 @@ def main(argv=None) -> int:
         if args.worker == "engine":
             use_checkout(args.tree)
         run = run_engine if args.worker == "engine" else run_genesis
-        print(json.dumps(run(args.threads[0], args.substeps, args.spawned, args.trace_every)))
+        res = run(args.threads[0], args.substeps, args.spawned, args.trace_every)
+        if args.profile:  # the kernel profiler was switched on through the environment (measure)
+            prof = __import__("taichi" if args.worker == "engine" else "quadrants").profiler
+            prof.print_kernel_profiler_info("count")
+        print(json.dumps(res))
         return 0
 
     genesis_python = args.genesis_python or sys.executable
@@ -268,6 +280,9 @@ def main(argv=None) -> int:
         traced = {side: measure(side, pythons[side], args.threads[0], args.substeps, trace_every=args.trace)
                   for side in ("engine", "genesis")}
         print_trace(traced["engine"], traced["genesis"])
+    if args.profile:
+        for side in ("engine", "genesis"):
+            measure(side, pythons[side], args.threads[0], args.substeps, profile=True)
     load_after = load()
     print(f"load average after: {' '.join(map(str, load_after))}")
     print(json.dumps({"unit": "particle-substeps/s", "load_before": load_before, "load_after": load_after,
