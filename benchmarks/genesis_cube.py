@@ -26,8 +26,9 @@ process; the two sides alternate, and the median of the repeats is reported per 
 `--profile` runs each side once more with its kernel profiler (Taichi's, quadrants') and prints the time
 per kernel (the engine's substep is one kernel: its tasks are numbered in code order).
 
-The two scenes are checked alike (particle count, cells between the walls, wall positions, dt, timed
-substeps, material law and parameters) from what each side reports; a difference is printed.
+The two scenes are checked alike (particle count and the box the particles start in, cells between the
+walls, wall positions, dt, timed substeps, material law and parameters) from what each side reports; a
+difference is printed.
 
     python benchmarks/genesis_cube.py --genesis-python /work/genesis-venv/bin/python
     python benchmarks/genesis_cube.py --genesis-python PY --trace 100 --threads 1 2 4 --repeats 5
@@ -78,6 +79,11 @@ def drive(step, com, n: int, substeps: int, t_spawn: float, trace_every: int) ->
     return dict(timed(n, substeps, t0, c0), cold=cold, substeps=substeps, com_height=com(), trace=trace)
 
 
+def start_box(x) -> list[float]:
+    """Lowest and highest particle coordinates at the start, (x, y, z) with y up, in metres."""
+    return [float(v) for v in (*x.min(axis=0), *x.max(axis=0))]
+
+
 # ---------------------------------------------------------------- this engine (project interpreter)
 def run_engine(threads: int, substeps: int, t_spawn: float, trace_every: int) -> dict:
     import taichi as ti
@@ -94,11 +100,13 @@ def run_engine(threads: int, substeps: int, t_spawn: float, trace_every: int) ->
         ti.sync()
         assert sim.step_count - n0 == k, f"engine ran {sim.step_count - n0} substeps, not {k}"
 
+    x0 = sim.particles(("x",))["x"]
     out = drive(step, lambda: float(sim.particles(("x",))["x"][:, 1].mean()), sim.n_active, substeps, t_spawn,
                 trace_every)
     mat = objects[0].material
     return dict(out, dt=dt, cells=list(domain.cells), nodes=[c + 2 * domain.padding + 2 for c in domain.cells],
-                walls_m=[0.0, domain.size[1]], threads=threads, law=f"{type(mat).__name__}({mat.model})",
+                walls_m=[0.0, domain.size[1]], start_box_m=start_box(x0), threads=threads,
+                law=f"{type(mat).__name__}({mat.model})",
                 E=mat.E, nu=mat.nu, density=mat.density)
 
 
@@ -132,11 +140,12 @@ def run_genesis(threads: int, substeps: int, t_spawn: float, trace_every: int) -
     def com() -> float:
         return float(cube.get_particles_pos().cpu().numpy().reshape(-1, 3)[:, 2].mean())
 
+    x0 = cube.get_particles_pos().cpu().numpy().reshape(-1, 3)[:, [0, 2, 1]]  # to the engine's axes
     out = drive(step, com, cube.n_particles, substeps, t_spawn, trace_every)
     mat = cube.material
     return dict(out, dt=scene.sim.substep_dt, cells=[int(c) - 1 - 2 * PAD for c in solver._grid_res],
                 nodes=[int(c) for c in solver._grid_res],
-                walls_m=[float(solver.boundary.lower[2]), float(solver.boundary.upper[2])],
+                walls_m=[float(solver.boundary.lower[2]), float(solver.boundary.upper[2])], start_box_m=start_box(x0),
                 threads=int(qd.lang.impl.current_cfg().cpu_max_num_threads),
                 law=f"{type(mat).__name__}({mat.model})", E=mat.E, nu=mat.nu, density=mat.rho)
 
@@ -178,7 +187,7 @@ def same_scene(a: dict, b: dict) -> list[str]:
     """What differs between the two sides' scenes (empty when alike)."""
     diffs = [f"{k}: engine {a[k]} vs genesis {b[k]}" for k in ("n", "substeps", "cells", "E", "nu", "density")
              if a[k] != b[k]]
-    for k in ("dt", "walls_m"):
+    for k in ("dt", "walls_m", "start_box_m"):
         x, y = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (a[k], b[k]))
         if x.shape != y.shape or not np.allclose(x, y, rtol=0, atol=1e-6):
             diffs.append(f"{k}: engine {a[k]} vs genesis {b[k]}")
@@ -274,8 +283,9 @@ def main(argv=None) -> int:
               f"engine {cold_empty['engine']:.1f} s, genesis {cold_empty['genesis']:.1f} s")
     e, g = first["engine"], first["genesis"]
     diffs = same_scene(e, g)
-    print("\n".join(describe(e, g, args.substeps) + [f"scenes differ: {'; '.join(diffs)}" if diffs else
-                                                      "scenes alike: particles, cells, walls, dt, substeps, law"]))
+    verdict = (f"scenes differ: {'; '.join(diffs)}" if diffs else
+               "scenes alike: particles and where they start, cells, walls, dt, substeps, law")
+    print("\n".join(describe(e, g, args.substeps) + [verdict]))
     if args.trace:
         traced = {side: measure(side, pythons[side], args.threads[0], args.substeps, trace_every=args.trace)
                   for side in ("engine", "genesis")}

@@ -11,7 +11,7 @@ import genesis_cube  # noqa: E402
 
 def scene(**changes):
     base = dict(n=15625, substeps=1200, cells=[64, 64, 64], E=1e5, nu=0.2, density=1000.0, dt=2e-4,
-                walls_m=[0.0, 1.0])
+                walls_m=[0.0, 1.0], start_box_m=[0.38, 0.205, 0.38, 0.62, 0.445, 0.62])
     return dict(base, **changes)
 
 
@@ -29,3 +29,6 @@ def test_scene_check_accepts_alike_and_names_each_difference():
     # Genesis over [0, 1] m puts its walls 3 cells inside: the first version of the benchmark had that
     diffs = genesis_cube.same_scene(scene(), scene(walls_m=[3 / 64, 1 - 3 / 64], n=15624, dt=1e-4))
     assert [d.split(":")[0] for d in diffs] == ["n", "dt", "walls_m"]
+    # a cube sampled elsewhere (Genesis is z-up: axes left unswapped)
+    moved = genesis_cube.same_scene(scene(), scene(start_box_m=[0.38, 0.38, 0.205, 0.62, 0.62, 0.445]))
+    assert [d.split(":")[0] for d in moved] == ["start_box_m"]
