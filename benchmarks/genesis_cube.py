@@ -1,11 +1,10 @@
 """This engine against Genesis' MLS-MPM on one 3D scene built alike in both (optional: needs genesis-world).
 
 The scene (throughput.py's `cube` row): a 0.25 m fixed-corotated elastic cube (E = 1e5 Pa, nu = 0.2,
-1000 kg/m^3), 25^3 = 15,625 particles on a lattice (spacing 0.01 m, cell-centred in the cube), grid of 64
-cells per metre over a 1 m box with separating (slip, inelastic) walls 3 cells in from each face, fixed
-dt 2e-4 s, f32, gravity 9.81 m/s^2 down, CPU backend. The cube starts with its base 0.2 m above the box
-floor, falls and lands on the wall within the default timed window (free fall to the wall at 3 dx takes
-~880 substeps).
+1000 kg/m^3), 25^3 = 15,625 particles on a lattice (spacing 0.01 m, cell-centred in the cube), 64 grid
+cells across a 1 m box with separating walls (slip, no velocity into the wall) on its faces and 3 cells of
+grid beyond them, fixed dt 2e-4 s, f32, gravity 9.81 m/s^2 down, CPU backend. The cube starts with its
+base 0.2 m above the floor and lands at 0.202 s (substep ~1010), inside the default timed window.
 
 Genesis (`genesis-world`, its `gs.materials.MPM.Elastic(model="corotation", sampler="regular")` in a
 `gs.morphs.Box`, one substep per `scene.step()`) runs in a separate interpreter given by
