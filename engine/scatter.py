@@ -53,11 +53,11 @@ class Scatter:
         return pairs
 
     def build(self, stencil_base, p2g_particle, particle_state):
-        """Compile `self.rebin` (a kernel) and return the coloured P2G loop, a ti.func(dx);
+        """Compile `self.rebin` (a kernel) and return the coloured P2G loop, a ti.func(dt, dx, D_inv);
         `particle_state` lists every per-particle field the binning moves."""
         s, dim = self.s, self.s.st.dim
         pairs = self._scratch(particle_state)
-        x, n_active = s.x, s.n_active
+        x, n_active, max_c = s.x, s.n_active, s.max_c
         extent = self.extent
         order, key, slab_start, cursor, n_binned, n_slabs = (self.order, self.key, self.slab_start, self.cursor,
                                                               self.n_binned, self.n_slabs)
@@ -108,12 +108,14 @@ class Scatter:
         self.rebin = rebin
 
         @ti.func
-        def p2g_colored(dx):
+        def p2g_colored(dt, dx, D_inv):
             for color in ti.static(range(2)):
                 ti.loop_config(block_dim=1)
                 for k in range(n_slabs // 2):  # every other slab in parallel, each slab serially
                     sl = 2 * k + color
+                    c2 = 0.0  # the slab's largest squared wave speed: one atomic per slab, not per particle
                     for j in range(slab_start[sl], slab_start[sl + 1]):
-                        p2g_particle(j, dx, False)
+                        c2 = ti.max(c2, p2g_particle(j, dt, dx, D_inv, False))
+                    ti.atomic_max(max_c[None], c2)
 
         return p2g_colored

@@ -81,7 +81,8 @@ class Solver:
         self.max_v = ti.field(float, ())
         self.max_gradv = ti.field(float, ())
         self.stress_out = ti.field(float, cap)
-        self.affine = ti.Matrix.field(dim, dim, float, cap)  # each substep's affine momentum for P2G (scratch)
+        # each substep's affine momentum from the stress pass, for P2G (scratch; Structure.stress_pass)
+        self.affine = ti.Matrix.field(dim, dim, float, cap) if st.stress_pass else None
         self.frame = FramePass(self)  # per-frame diagnostics and checks (engine.diagnostics)
         self.frame_buf, self.check = self.frame.frame_buf, self.frame.check
         self.n_diag_out, self.frame_width = self.frame.n_diag_out, self.frame.frame_width
@@ -150,7 +151,8 @@ class Solver:
             n_active[None] = n
             n_binned[None] = 0
 
-        pool = [*self.particle_state, stress_out, self.affine, self.order, self.scatter.key]
+        pool = [f for f in (*self.particle_state, stress_out, self.affine, self.order, self.scatter.key)
+                if f is not None]
         grids = [f for f in (self.grid_v, self.grid_m, self.grid_v0) if f is not None]
 
         @ti.kernel

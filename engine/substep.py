@@ -1,9 +1,10 @@
 """The substep kernel of one solver: the particles' stress and the grid box they touch, clear it, P2G,
 (image walls: fold), grid update with walls, G2P.
 
-The constitutive update runs in a pass of its own over blocks of particles, fully parallel, and leaves
-P2G only the scatter: the coloured slabs of the CPU scatter are few for a compact body (three for a cube
-17 nodes across), so work inside them is work the second thread often cannot share.
+With `Structure.stress_pass` (3D with an SVD) the constitutive update runs in that first pass, fully
+parallel, and leaves P2G only the scatter: the coloured slabs of the CPU scatter are few for a compact body
+(three for a cube 17 nodes across), so work inside them is work the second thread often cannot share.
+Otherwise it stays inside P2G, where it is cheaper.
 
 The grid loops run over that box only (`touched_box`): the nodes of every particle's stencil, grown to the
 mirrors of the wall nodes inside it with image walls. A node outside it is neither read nor written this
@@ -42,9 +43,10 @@ def build_substep(s, tr, p2g_colored):
 
     @ti.func
     def stress_and_box(dt, D_inv):
-        """Every particle's constitutive update (engine.transfer.stress_particle) and the largest squared
-        wave speed; box[0] <= node < box[1]: the nodes the particles' stencils reach (with image walls also
-        the mirrors of the wall nodes among them). In blocks of particles with one atomic per block."""
+        """box[0] <= node < box[1]: the nodes the particles' stencils reach (with image walls also the
+        mirrors of the wall nodes among them); with the stress pass also every particle's constitutive
+        update (engine.transfer.stress_particle) and the largest squared wave speed. In blocks of particles
+        with one atomic per block."""
         box[0] = grid_n[None]
         box[1] = ti.zero(grid_n[None])
         max_c[None] = 0.0
@@ -55,7 +57,9 @@ def build_substep(s, tr, p2g_colored):
             for p in range(b * G2P_BLOCK, ti.min(n_active[None], (b + 1) * G2P_BLOCK)):
                 base, fx = tr.stencil_base(x[p])
                 lo, hi = ti.min(lo, base), ti.max(hi, base + S)
-                c2 = ti.max(c2, tr.stress_particle(p, dt, D_inv))
+                if ti.static(s.st.stress_pass):
+                    affine, c2_ = tr.stress_particle(p, dt, D_inv)
+                    c2 = ti.max(c2, c2_)
             ti.atomic_min(box[0], lo)
             ti.atomic_max(box[1], hi)
             ti.atomic_max(max_c[None], c2)
@@ -89,11 +93,11 @@ def build_substep(s, tr, p2g_colored):
         stress_and_box(dt, D_inv)
         each_node(clear, dt)
         if ti.static(colored):
-            p2g_colored(dx)
+            p2g_colored(dt, dx, D_inv)
         if ti.static(colored):  # the few particles not yet binned (emitted since): serially, no empty task
             ti.loop_config(serialize=True)
         for p in range(n_binned[None], n_active[None]):  # not yet binned (or GPU): atomic adds
-            tr.p2g_particle(p, dx, True)
+            ti.atomic_max(max_c[None], tr.p2g_particle(p, dt, dx, D_inv, True))
         if ti.static(images):  # fold the wall nodes onto their mirrors, one axis after the other
             for d in ti.static(range(dim)):
                 each_node(ti.static(fold[d]), dt)

@@ -175,21 +175,27 @@ def build_transfer(s, constitutive) -> SimpleNamespace:  # noqa: C901 - the tran
     # ---------------------------------------------------------------- particles
     @ti.func
     def stress_particle(p, dt, D_inv):
-        """Particle p's constitutive update, its stress into its affine momentum (MLS-MPM: -dt V D^-1 tau,
-        plus m C with APIC) for P2G; returns its squared wave speed. A pass of its own, parallel over
-        every particle, so the scatter's coloured slabs carry only the scatter."""
+        """Particle p's constitutive update, its stress into its affine momentum for P2G (MLS-MPM:
+        -dt V D^-1 tau, plus m C with APIC); returns its squared wave speed."""
         tau, c2 = constitutive(p, dt)
         affine = (-dt * vol[p] * D_inv) * tau
         if ti.static(apic):
             affine += mass[p] * C[p]
-        affine_f[p] = affine
-        return c2
+        if ti.static(st.stress_pass):  # kept for P2G (Structure.stress_pass: a pass of its own)
+            affine_f[p] = affine
+        return affine, c2
 
     @ti.func
-    def p2g_particle(p, dx, atomic: ti.template()):
-        """Scatter particle p's mass and momentum (its affine momentum from stress_particle)."""
+    def p2g_particle(p, dt, dx, D_inv, atomic: ti.template()):
+        """Scatter particle p's mass and momentum; returns its squared wave speed (0 where the stress pass
+        ran before and took it)."""
         base, fx, w = stencil_of(p)
-        affine = affine_f[p]
+        affine = ti.Matrix.zero(float, dim, dim)
+        c2 = 0.0
+        if ti.static(st.stress_pass):
+            affine = affine_f[p]
+        else:
+            affine, c2 = stress_particle(p, dt, D_inv)
         mv = mass[p] * v[p]
         for offset in ti.static(ti.grouped(ti.ndrange(*((S,) * dim)))):
             wt = 1.0
@@ -203,6 +209,7 @@ def build_transfer(s, constitutive) -> SimpleNamespace:  # noqa: C901 - the tran
             else:
                 grid_v[node] = grid_v[node] + dmv
                 grid_m[node] = grid_m[node] + wt * mass[p]
+        return c2
 
     @ti.func
     def g2p_particle(p, dt, dx, D_inv):
