@@ -2,10 +2,12 @@
 axis of largest extent; slabs of one parity never write the same grid node, so P2G scatters every other
 slab in parallel, each slab serially by one thread, without atomics.
 
-Binning moves the particles themselves: every per-particle field is permuted into slab order, so a slab's
-particles lie next to each other in memory and P2G, G2P and the frame pass read the pool in sequence
-(900,000 particles in random order read a ~100 MB pool at random: 1.6x slower). Each slot's `pid` is the
-particle's own index, by which everything outside the engine knows it (engine.readout, the checks).
+From REORDER_MIN particles on, binning moves the particles themselves: every per-particle field is
+permuted into slab order, so a slab's particles lie next to each other in memory and P2G, G2P and the
+frame pass read the pool in sequence (900,000 particles in random order read a ~100 MB pool at random:
+1.6x slower). Each slot's `pid` is the particle's own index, by which everything outside the engine knows
+it (engine.readout, the checks). Below it the slots keep their particles and P2G reads them through the
+slab-sorted index list `order`.
 
 `Scatter(solver)` holds the binning fields; `build(stencil_base, p2g_particle, particle_state)` compiles
 the re-binning kernel and returns the coloured P2G loop. Particles not yet binned (emitted since) are
@@ -16,6 +18,10 @@ scattered with atomic adds.
 import taichi as ti
 
 SLAB_WIDTH = 8  # grid nodes per slab of the colored (lock-free) scatter
+# Particles are moved into slab order only from this many on: below it the pool stays in the caches and the
+# move costs more than it saves (ball into target, 5,771 / 50,804 particles: 0.89 / 0.94x with it; 900,000
+# particles: 1.6-1.9x; the lattice block of the cost curve broke even between 1e5 and 3e5).
+REORDER_MIN = 131072
 
 
 def slab_budget(stencil: int) -> int:
@@ -30,11 +36,13 @@ class Scatter:
         self.s = s
         cap = s.sz.capacity
         self.n_slabs = 2 * ((max(s.sz.grid) // SLAB_WIDTH + 3) // 2)  # even: two colours of equal count
-        self.order = ti.field(ti.i32, cap)  # while binning: the pool slots sorted by slab
+        self.order = ti.field(ti.i32, cap)  # the pool slots sorted by slab (the identity once moved)
         self.key = ti.field(ti.i32, cap)  # each particle's slab while binning
         self.slab_start = ti.field(ti.i32, self.n_slabs + 1)
         self.cursor = ti.field(ti.i32, self.n_slabs)
         self.n_binned = ti.field(ti.i32, ())
+        self.reorder_min = ti.field(ti.i32, ())  # REORDER_MIN, in a field: a test can lower it, nothing recompiles
+        self.reorder_min[None] = REORDER_MIN
         self.extent = ti.Vector.field(s.st.dim, float, 2)  # lowest and highest particle position
 
     def _scratch(self, fields) -> list:
@@ -58,7 +66,7 @@ class Scatter:
         s, dim = self.s, self.s.st.dim
         pairs = self._scratch(particle_state)
         x, n_active, max_c = s.x, s.n_active, s.max_c
-        extent = self.extent
+        extent, reorder_min = self.extent, self.reorder_min
         order, key, slab_start, cursor, n_binned, n_slabs = (self.order, self.key, self.slab_start, self.cursor,
                                                               self.n_binned, self.n_slabs)
 
@@ -98,11 +106,14 @@ class Scatter:
                 k = key[p]
                 order[cursor[k]] = p
                 cursor[k] += 1
+            n_move = ti.select(n >= reorder_min[None], n, 0)  # (a loop under an `if` would run serially)
             for q in ti.static(range(len(pairs))):  # every per-particle field into slab order
-                for j in range(n):
+                for j in range(n_move):
                     pairs[q][1][j] = pairs[q][0][order[j]]
-                for j in range(n):
+                for j in range(n_move):
                     pairs[q][0][j] = pairs[q][1][j]
+            for j in range(n_move):  # moved: slot j is the j-th of the slab order
+                order[j] = j
             n_binned[None] = n
 
         self.rebin = rebin
@@ -115,7 +126,7 @@ class Scatter:
                     sl = 2 * k + color
                     c2 = 0.0  # the slab's largest squared wave speed: one atomic per slab, not per particle
                     for j in range(slab_start[sl], slab_start[sl + 1]):
-                        c2 = ti.max(c2, p2g_particle(j, dt, dx, D_inv, False))
+                        c2 = ti.max(c2, p2g_particle(order[j], dt, dx, D_inv, False))
                     ti.atomic_max(max_c[None], c2)
 
         return p2g_colored

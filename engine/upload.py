@@ -2,6 +2,8 @@
 
 import numpy as np
 
+from .scatter import REORDER_MIN
+
 
 def upload(sim) -> tuple[np.ndarray, int]:
     """Reset `sim.solver` and load `sim`'s objects, emitters' parameter rows and settings into it.
@@ -52,6 +54,7 @@ def upload(sim) -> tuple[np.ndarray, int]:
     s.dx[None] = dom.dx
     s.pad[None] = dom.padding
     s.flip_ratio[None] = sim.numerics.flip_ratio
+    s.scatter.reorder_min[None] = REORDER_MIN  # a cached solver starts from the default (a test may lower it)
     v2 = max([float(np.max(np.sum(o.velocities**2, axis=1))) for o in sim.objects]
              + [e.speed**2 for e in sim.emitters])
     c0 = max(m.material.p_wave_speed() for m in [*sim.objects, *sim.emitters])

@@ -5,9 +5,10 @@ slab that of the slots before (so the scatter's sums are deterministic), with th
 in particle order, unchanged by the move."""
 
 import numpy as np
+import pytest
 
 from engine import Domain, Elastic, Emitter, ParticleSet, Simulation, Water
-from engine.scatter import SLAB_WIDTH
+from engine.scatter import REORDER_MIN, SLAB_WIDTH
 
 
 def block(lo, size, n, material, name):
@@ -36,8 +37,10 @@ def rebin_and_check(sim):
     axis = int(np.argmax(np.ptp(x, axis=0)))
     dom = sim.domain
     base = np.floor((x[:, axis] + dom.padding * dom.dx) / dom.dx - 0.5).astype(int)  # quadratic stencil
+    order = s.order.to_numpy()[:n]
+    assert sorted(order.tolist()) == list(range(n))
     for k in range(len(start) - 1):
-        members = slice(start[k], start[k + 1])
+        members = order[start[k]:start[k + 1]]  # the slots of slab k (moved: start[k], start[k] + 1, ...)
         assert np.all(np.diff(slot_before[pid[members]]) > 0)  # stable: in the order of the slots before
         assert np.all(base[members] // SLAB_WIDTH == k), f"slab {k} holds particles of other slabs"
     after = sim.particles(("x", "v", "C", "F"))
@@ -48,17 +51,37 @@ def rebin_and_check(sim):
     return axis
 
 
-def test_rebin_sorts_particles_into_slabs_along_the_widest_axis():
+@pytest.mark.parametrize("move", [False, True])
+def test_rebin_sorts_particles_into_slabs_along_the_widest_axis(move):
+    """Small pools keep their slots (P2G reads them through `order`); from `reorder_min` particles on the
+    particles are moved into slab order (lowered here: a large pool is too slow for the default suite)."""
     wide = [block((0.05, 0.05), (0.9, 0.2), (60, 12), Elastic(E=1e5), "plate"),
             block((0.3, 0.4), (0.2, 0.2), (12, 12), Elastic(E=2e5), "drop")]
     sim = Simulation(Domain(dim=2, size=(1.0, 1.0), n_grid=64), wide)
+    sim.solver.scatter.reorder_min[None] = 0 if move else REORDER_MIN
     assert rebin_and_check(sim) == 0
-    assert not np.array_equal(sim.solver.pid.to_numpy()[:sim.n_active], np.arange(sim.n_active))  # moved
+    moved = not np.array_equal(sim.solver.pid.to_numpy()[:sim.n_active], np.arange(sim.n_active))
+    assert moved == move
     tall = [block((0.05, 0.05), (0.2, 0.9), (12, 60), Elastic(E=1e5), "column")]
     sim = Simulation(Domain(dim=2, size=(1.0, 1.0), n_grid=64), tall)
+    sim.solver.scatter.reorder_min[None] = 0 if move else REORDER_MIN
     assert rebin_and_check(sim) == 1
     sim.advance(0.05)  # the particles moved; a fresh binning is again exact
     assert rebin_and_check(sim) == 1
+
+
+def test_moving_the_particles_changes_no_answer_beyond_round_off():
+    def run(move):
+        sim = Simulation(Domain(dim=2, size=(1.0, 1.0), n_grid=64),
+                         [block((0.05, 0.05), (0.9, 0.2), (60, 12), Elastic(E=1e5), "plate")])
+        sim.solver.scatter.reorder_min[None] = 0 if move else REORDER_MIN
+        sim._rebin()
+        sim.advance(0.1)
+        return sim.particles(("x", "v")), sim.diagnostics()
+
+    (p0, d0), (p1, d1) = run(False), run(True)
+    np.testing.assert_allclose(p1["x"], p0["x"], rtol=0, atol=1e-5)
+    np.testing.assert_allclose(d1["total"], d0["total"], rtol=1e-4)
 
 
 def test_emitted_particles_are_binned_once_rebinned():
@@ -67,5 +90,6 @@ def test_emitted_particles_are_binned_once_rebinned():
     sim = Simulation(Domain(dim=2, size=(1.0, 1.0), n_grid=48), [], emitters=[jet])
     sim.advance(0.05)
     assert sim.n_active > 50
+    sim.solver.scatter.reorder_min[None] = 0  # emitted particles moved too
     rebin_and_check(sim)
     assert np.all(np.diff(sim.static_particle_data()["birth"][:sim.n_active]) >= 0)  # particles in birth order
