@@ -72,10 +72,12 @@ def test_rebin_sorts_particles_into_slabs_along_the_widest_axis(move):
 
 def test_moving_the_particles_changes_no_answer_beyond_round_off():
     def run(move):
-        sim = Simulation(Domain(dim=2, size=(1.0, 1.0), n_grid=64),
-                         [block((0.05, 0.05), (0.9, 0.2), (60, 12), Elastic(E=1e5), "plate")])
+        sim = Simulation(Domain(dim=2, size=(1.0, 1.0), n_grid=64),  # tall: slabs along y, particles x-major
+                         [block((0.05, 0.05), (0.2, 0.9), (12, 60), Elastic(E=1e5), "column")])
         sim.solver.scatter.reorder_min[None] = 0 if move else REORDER_MIN
         sim._rebin()
+        n = sim.n_active
+        assert np.array_equal(sim.solver.pid.to_numpy()[:n], np.arange(n)) != move  # really moved (or not)
         sim.advance(0.1)
         return sim.particles(("x", "v")), sim.diagnostics()
 
