@@ -7,6 +7,7 @@ import os as _os
 
 _os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")  # keep Taichi's banner out of command output
 
+from .batch import Batch
 from .errors import SimulationDiverged
 from .materials import Elastic, Kind, Material, Sand, Snow, Water, lame, make_material
 from .particles import Emitter, ParticleSet
@@ -18,7 +19,7 @@ from .simulation import Frame, Simulation, StepStats
 ENGINE_VERSION = "0.1.0"
 
 __all__ = [
-    "ENGINE_VERSION", "Domain", "Elastic", "Emitter", "Frame", "Kind", "Material", "Numerics", "ParticleSet",
+    "Batch", "ENGINE_VERSION", "Domain", "Elastic", "Emitter", "Frame", "Kind", "Material", "Numerics", "ParticleSet",
     "Sand", "Simulation", "SimulationDiverged", "Snow", "StepStats", "TimeStepping", "Wall", "Walls", "Water",
     "compiled_kernel_count", "init_runtime", "lame", "make_material",
 ]

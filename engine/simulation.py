@@ -20,7 +20,7 @@ from .materials import Kind
 from .particles import Emitter, ParticleSet
 from .readout import particle_arrays, static_particle_data, unpack_diagnostics
 from .settings import WALL_TYPES, Domain, Numerics, TimeStepping, Walls
-from .solver import CI, FRAME_BLOCK, Sizes, Structure, get_solver, slab_budget
+from .solver import CI, FRAME_BLOCK, Sizes, Structure, bucketed, get_solver, slab_budget
 from .state import restore_state, take_state
 from .upload import upload
 
@@ -64,7 +64,7 @@ class Simulation:
                  walls: Walls | None = None, numerics: Numerics | None = None,
                  time: TimeStepping | None = None, gravity: Sequence[float] | None = None,
                  mass_model: str = "consistent", arch: str = "cpu", threads: int | None = None,
-                 emitter_duration: float | None = None):
+                 emitter_duration: float | None = None, attach: bool = True):
         self.domain, self.objects, self.emitters = domain, list(objects), list(emitters)
         self.walls = walls or Walls()
         self.numerics = numerics or Numerics()
@@ -94,8 +94,21 @@ class Simulation:
         grid = tuple(c + 2 * domain.padding + 2 for c in domain.cells)
         n_obj = len(self.objects) + len(self.emitters)
         self.grid_shape, self.n_objects = grid, n_obj
-        self.solver = get_solver(self.structure, Sizes(capacity=capacity, grid=grid, n_objects=n_obj))
+        self.sizes = Sizes(capacity=capacity, grid=grid, n_objects=n_obj)
         self.capacity, self.n_initial = capacity, n0
+        self.solver, self.world = None, 0
+        if attach:  # attach=False: fields come later, from engine.batch.Batch (a world of a batched solver)
+            self.attach(get_solver(self.structure, self.sizes), 0)
+
+    @property
+    def batch_key(self) -> tuple:
+        """Simulations with equal keys can be worlds of one batched solver (same compiled structure and
+        size bucket)."""
+        return (self.structure, bucketed(self.sizes))
+
+    def attach(self, solver, world: int) -> None:
+        """Take world `world` of `solver` (its fields and kernels) and load the initial state into it."""
+        self.solver, self.world = solver, world
         self._maxima, self._n_active = upload(self)
         self._maxima_out = np.zeros(3, self._maxima_dtype())  # the substep's squared maxima, written by it
         self.t, self.step_count = 0.0, 0
@@ -109,7 +122,7 @@ class Simulation:
         first = self.diagnostics()
         self.initial_diagnostics = first
         self._energy_scale = (abs(first["kinetic"]) + abs(first["elastic"])
-                              + first["mass"] * float(np.linalg.norm(self.gravity)) * max(domain.size))
+                              + first["mass"] * float(np.linalg.norm(self.gravity)) * max(self.domain.size))
 
     # ------------------------------------------------------------------ set-up
     def _wall_images(self) -> bool:

@@ -90,7 +90,7 @@ def make_emitter(spec: Any, name: str):
                    particle_volume=pv, start=e.start, stop=stop, color=color_int(e.color))
 
 
-def build_simulation(spec: Any, *, arch: str = "cpu", threads: int | None = None):
+def build_simulation(spec: Any, *, arch: str = "cpu", threads: int | None = None, attach: bool = True):
     from engine import Domain, Numerics, Simulation, TimeStepping, Wall, Walls
 
     d, t, n = spec.domain, spec.time, spec.numerics
@@ -109,4 +109,5 @@ def build_simulation(spec: Any, *, arch: str = "cpu", threads: int | None = None
         arch=arch,
         threads=threads,
         emitter_duration=spec.duration,
+        attach=attach,
     )

@@ -78,11 +78,12 @@ class PreparedScene:
 
         return particle_sets(self)
 
-    def build(self, *, arch: str = "cpu", threads: int | None = None):
-        """An `engine.Simulation` of this scene (Taichi starts here, not before)."""
+    def build(self, *, arch: str = "cpu", threads: int | None = None, attach: bool = True):
+        """An `engine.Simulation` of this scene (Taichi starts here, not before); attach=False leaves its
+        fields to an `engine.Batch`."""
         from .build import build_simulation
 
-        return build_simulation(self, arch=arch, threads=threads)
+        return build_simulation(self, arch=arch, threads=threads, attach=attach)
 
 
 def prepare(spec: Any) -> PreparedScene:
