@@ -28,17 +28,18 @@ class FramePass:
 
     def __init__(self, s):
         self.s = s
-        dim, n_obj = s.st.dim, s.sz.n_objects
-        n_blocks = (s.sz.capacity + DIAG_BLOCK - 1) // DIAG_BLOCK
+        dim, n_obj, W = s.st.dim, s.sz.n_objects, s.worlds
+        self.blocks_per_world = (s.stride + DIAG_BLOCK - 1) // DIAG_BLOCK  # world w: rows w * this onwards
+        n_blocks = W * self.blocks_per_world
         self.part = ti.field(ti.f64, (n_blocks, N_DIAG))
         self.part_obj = ti.field(ti.f64, (n_blocks, n_obj, 1 + 4 * dim))
         self.part_ck = ti.field(ti.f64, (n_blocks, len(CHECK_PARTS)))
-        self.check = ti.field(float, N_CHECK)
+        self.check = ti.field(float, (W, N_CHECK))
         self.n_diag_out = N_DIAG + n_obj * (1 + 4 * dim)
         # per-frame results kept on the device and pulled once per block of frames: each row holds the
         # diagnostics (n_diag_out), the check vector (N_CHECK) and the worst particle of the energy/CFL checks
         self.frame_width = self.n_diag_out + N_CHECK + 1
-        self.frame_buf = ti.field(ti.f64, (FRAME_BLOCK + 1, self.frame_width))  # last row: scratch
+        self.frame_buf = ti.field(ti.f64, (W, FRAME_BLOCK + 1, self.frame_width))  # last row: scratch
 
     def build(self, mat) -> None:  # noqa: C901 - the reductions of one frame
         """Compile frame_end, run_checks and worst_particle; `mat` holds the material functions."""
@@ -48,7 +49,8 @@ class FramePass:
         apic, quadratic = st.transfer == "apic", st.kernel == "quadratic"
         x, v, C, pw, mass, vol, obj, pid = s.x, s.v, s.C, s.plastic_work, s.mass, s.vol, s.obj, s.pid
         F = s.F
-        gravity, origin, upper, dxf, pad, n_active = s.gravity, s.origin, s.upper, s.dx, s.pad, s.n_active
+        gravity, origin, upper, dxf, pad, n_active, sel = s.gravity, s.origin, s.upper, s.dx, s.pad, s.n_active, s.sel
+        bpw = self.blocks_per_world
         energy_density, det_of = mat.energy_density, mat.det_of
         frame_buf = self.frame_buf
         n_out = self.n_diag_out
@@ -62,19 +64,26 @@ class FramePass:
         CHECK_START = (0.0, 1e30, 1e30, 0.0, 1e30, 1e30, -1e30)  # identity of each part's reduction
 
         @ti.func
-        def reduce_diagnostics(row, j_lo, j_hi):
-            """All reductions of one frame into frame_buf[row]: the DIAG scalars, then per object its mass,
+        def reduce_diagnostics(row, io: ti.template()):
+            """All reductions of one frame of each selected world into frame_buf[w, row] (io: one row per
+            world, [selected, j_lo, j_hi, ...]): the DIAG scalars, then per object its mass,
             m x, m v, bounding-box min and max, and the check vector (as check_particles), in one pass over
             the particles. Parallel over fixed blocks of DIAG_BLOCK particles, each reduced in order in f64
             into its own partial row, then the partials reduced in block order: the same sums, to the bit,
             whatever the thread count."""
-            n = n_active[None]
-            lo = origin[None] + (pad[None] - outside_margin) * dxf[None]
-            hi = upper[None] + outside_margin * dxf[None]
-            nb = (n + DIAG_BLOCK - 1) // DIAG_BLOCK
-            dx = dxf[None]
+            nbm = sel.blocks(DIAG_BLOCK)
             ti.loop_config(block_dim=1)  # one task per block of particles (see engine.runtime.CPU_LOOPS)
-            for b in range(nb):
+            for i in range(sel.span(nbm)):
+                w, b = sel.item(i, nbm)
+                n = n_active[w]
+                if b * DIAG_BLOCK >= n:
+                    continue
+                j_lo, j_hi = ti.cast(io[w, 1], float), ti.cast(io[w, 2], float)
+                lo = origin[w] + (pad[w] - outside_margin) * dxf[w]
+                hi = upper[w] + outside_margin * dxf[w]
+                dx = dxf[w]
+                p0 = sel.start(w)
+                gb = w * bpw + b  # this block's row of partial sums
                 acc = ti.Vector.zero(ti.f64, N_DIAG)
                 acc[DI["min_J"]] = 1e30
                 acc[DI["max_J"]] = -1e30
@@ -84,14 +93,14 @@ class FramePass:
                     for k in ti.static(range(dim)):
                         acc_o[o, 1 + 2 * dim + k] = 1e30
                         acc_o[o, 1 + 3 * dim + k] = -1e30
-                for p in range(b * DIAG_BLOCK, ti.min(n, (b + 1) * DIAG_BLOCK)):
+                for p in range(p0 + b * DIAG_BLOCK, p0 + ti.min(n, (b + 1) * DIAG_BLOCK)):
                     m = ti.cast(mass[p], ti.f64)
                     xp, vp = ti.cast(x[p], ti.f64), ti.cast(v[p], ti.f64)
                     ke = 0.5 * m * vp.norm_sqr()
                     if ti.static(apic):
                         ke += 0.5 * m * affine_D * dx * dx * ti.cast(C[p].norm_sqr(), ti.f64)
                     acc[DI["kinetic"]] += ke
-                    acc[DI["gravitational"]] += -m * ti.cast(gravity[None], ti.f64).dot(xp)
+                    acc[DI["gravitational"]] += -m * ti.cast(gravity[w], ti.f64).dot(xp)
                     acc[DI["elastic"]] += ti.cast(vol[p] * energy_density(p), ti.f64)
                     if ti.static(st.plastic):
                         acc[DI["plastic"]] += ti.cast(pw[p], ti.f64)
@@ -139,22 +148,25 @@ class FramePass:
                                 acc_o[o, 1 + dim + d] += m * vp[d]
                                 acc_o[o, 1 + 2 * dim + d] = ti.min(acc_o[o, 1 + 2 * dim + d], xp[d])
                                 acc_o[o, 1 + 3 * dim + d] = ti.max(acc_o[o, 1 + 3 * dim + d], xp[d])
-                for i in ti.static(range(N_DIAG)):
-                    part[b, i] = acc[i]
-                for i in ti.static(range(len(CHECK_PARTS))):
-                    part_ck[b, i] = ck[i]
-                for o in range(n_obj_f[None]):
+                for c in ti.static(range(N_DIAG)):
+                    part[gb, c] = acc[c]
+                for c in ti.static(range(len(CHECK_PARTS))):
+                    part_ck[gb, c] = ck[c]
+                for o in range(n_obj_f[w]):
                     for k in ti.static(range(n_per)):
-                        part_obj[b, o, k] = acc_o[o, k]
+                        part_obj[gb, o, k] = acc_o[o, k]
             ti.loop_config(serialize=True)  # the partials in block order: one small task, not nine
-            for _ in range(1):
+            for kw in range(sel.n_selected[None]):
+                w = sel.selected[kw]
+                nb = (n_active[w] + DIAG_BLOCK - 1) // DIAG_BLOCK
+                g0 = w * bpw
                 for i in range(N_DIAG):  # partials in block order
                     tot = ti.cast(0.0, ti.f64)
                     if i == DI["min_J"]:
                         tot = 1e30
                     elif i == DI["max_J"]:
                         tot = -1e30
-                    for b in range(nb):
+                    for b in range(g0, g0 + nb):
                         if i == DI["min_J"]:
                             tot = ti.min(tot, part[b, i])
                         elif i == DI["max_J"] or i == DI["max_speed"]:
@@ -163,32 +175,32 @@ class FramePass:
                             tot += part[b, i]
                     if i == DI["max_speed"]:
                         tot = ti.sqrt(tot)
-                    frame_buf[row, i] = tot
-                for o, k in ti.ndrange(n_obj_f[None], n_per):
+                    frame_buf[w, row, i] = tot
+                for o, k in ti.ndrange(n_obj_f[w], n_per):
                     tot = ti.cast(0.0, ti.f64)
                     if k >= 1 + 2 * dim:
                         tot = ti.select(k >= 1 + 3 * dim, -1e30, 1e30)
-                    for b in range(nb):
+                    for b in range(g0, g0 + nb):
                         if k >= 1 + 3 * dim:
                             tot = ti.max(tot, part_obj[b, o, k])
                         elif k >= 1 + 2 * dim:
                             tot = ti.min(tot, part_obj[b, o, k])
                         else:
                             tot += part_obj[b, o, k]
-                    frame_buf[row, N_DIAG + o * n_per + k] = tot
+                    frame_buf[w, row, N_DIAG + o * n_per + k] = tot
                 for i in ti.static(range(len(CHECK_PARTS))):
                     tot = ti.cast(ti.static(CHECK_START[i]), ti.f64)
-                    for b in range(nb):
+                    for b in range(g0, g0 + nb):
                         if ti.static(i in (0, 3)):
                             tot += part_ck[b, i]
                         elif ti.static(i == 6):
                             tot = ti.max(tot, part_ck[b, i])
                         else:
                             tot = ti.min(tot, part_ck[b, i])
-                    frame_buf[row, n_out + CHECK_COLUMN[i]] = tot
-                if frame_buf[row, n_out + CI["j_particle"]] > 1e29:  # J range only reported with a J failure
-                    frame_buf[row, n_out + CI["min_J"]] = 1e30
-                    frame_buf[row, n_out + CI["max_J"]] = -1e30
+                    frame_buf[w, row, n_out + CHECK_COLUMN[i]] = tot
+                if frame_buf[w, row, n_out + CI["j_particle"]] > 1e29:  # J range only reported with a J failure
+                    frame_buf[w, row, n_out + CI["min_J"]] = 1e30
+                    frame_buf[w, row, n_out + CI["max_J"]] = -1e30
 
         check = self.check
         outside_margin = 2.0
@@ -215,67 +227,89 @@ class FramePass:
             return ok
 
         @ti.func
-        def check_particles(j_lo, j_hi):
-            for i in range(N_CHECK - 1):
-                check[i] = 0.0
-            check[CI["min_J"]] = 1e30
-            check[CI["max_J"]] = -1e30
-            check[CI["nan_particle"]] = 1e30
-            check[CI["outside_particle"]] = 1e30
-            check[CI["j_particle"]] = 1e30
-            lo = origin[None] + (pad[None] - outside_margin) * dxf[None]
-            hi = upper[None] + outside_margin * dxf[None]
-            for p in range(n_active[None]):
-                j = det_of(p)
-                ok = finite_particle(p) & finite(j)
-                if ok == 0:
-                    check[CI["nan"]] += 1.0
-                    ti.atomic_min(check[CI["nan_particle"]], ti.cast(pid[p], float))
-                else:
-                    if j < j_lo or j > j_hi:
-                        ti.atomic_min(check[CI["j_particle"]], ti.cast(pid[p], float))
-                    out = 0
-                    for d in ti.static(range(dim)):
-                        if x[p][d] < lo[d] or x[p][d] > hi[d]:
-                            out = 1
-                    if out:
-                        check[CI["outside"]] += 1.0
-                        ti.atomic_min(check[CI["outside_particle"]], ti.cast(pid[p], float))
-            if check[CI["j_particle"]] < 1e29:  # the J range of the finite particles, for the message only
-                for p in range(n_active[None]):
+        def check_particles(io: ti.template()):
+            """The check vector of each selected world into check[w, :] (io rows: [selected, j_lo, j_hi])."""
+            ti.loop_config(serialize=True)
+            for k in range(sel.n_selected[None]):
+                w = sel.selected[k]
+                for i in range(N_CHECK - 1):
+                    check[w, i] = 0.0
+                check[w, CI["min_J"]] = 1e30
+                check[w, CI["max_J"]] = -1e30
+                check[w, CI["nan_particle"]] = 1e30
+                check[w, CI["outside_particle"]] = 1e30
+                check[w, CI["j_particle"]] = 1e30
+            n = sel.most[None]
+            for i in range(sel.span(n)):
+                w, q = sel.item(i, n)
+                if q < n_active[w]:
+                    p = sel.start(w) + q
+                    lo = origin[w] + (pad[w] - outside_margin) * dxf[w]
+                    hi = upper[w] + outside_margin * dxf[w]
                     j = det_of(p)
-                    if finite_particle(p) & finite(j):
-                        check[CI["min_J"]] = ti.min(check[CI["min_J"]], j)
-                        check[CI["max_J"]] = ti.max(check[CI["max_J"]], j)
+                    ok = finite_particle(p) & finite(j)
+                    if ok == 0:
+                        check[w, CI["nan"]] += 1.0
+                        ti.atomic_min(check[w, CI["nan_particle"]], ti.cast(pid[p], float))
+                    else:
+                        if j < io[w, 1] or j > io[w, 2]:
+                            ti.atomic_min(check[w, CI["j_particle"]], ti.cast(pid[p], float))
+                        out = 0
+                        for d in ti.static(range(dim)):
+                            if x[p][d] < lo[d] or x[p][d] > hi[d]:
+                                out = 1
+                        if out:
+                            check[w, CI["outside"]] += 1.0
+                            ti.atomic_min(check[w, CI["outside_particle"]], ti.cast(pid[p], float))
+            ti.loop_config(serialize=True)
+            for k in range(sel.n_selected[None]):
+                w = sel.selected[k]
+                if check[w, CI["j_particle"]] < 1e29:  # the J range of the finite particles, for the message
+                    for q in range(n_active[w]):
+                        p = sel.start(w) + q
+                        j = det_of(p)
+                        if finite_particle(p) & finite(j):
+                            check[w, CI["min_J"]] = ti.min(check[w, CI["min_J"]], j)
+                            check[w, CI["max_J"]] = ti.max(check[w, CI["max_J"]], j)
+                for i in range(N_CHECK):
+                    io[w, 3 + i] = check[w, i]
 
         @ti.kernel
-        def run_checks(j_lo: float, j_hi: float) -> ti.types.vector(N_CHECK, float):
-            check_particles(j_lo, j_hi)
-            return ti.Vector([check[i] for i in ti.static(range(N_CHECK))])
+        def run_checks(io: ti.types.ndarray()):
+            """The checks of the worlds selected in io (rows [selected, j_lo, j_hi], then the check vector
+            written back)."""
+            sel.select(io)
+            check_particles(io)
 
         @ti.func
-        def find_worst(speed2):
-            check[CI["worst"]] = 1e30
-            for p in range(n_active[None]):
+        def find_worst(w, speed2):
+            check[w, CI["worst"]] = 1e30
+            for q in range(n_active[w]):
+                p = sel.start(w) + q
                 if v[p].norm_sqr() >= speed2:
-                    ti.atomic_min(check[CI["worst"]], ti.cast(pid[p], float))
+                    ti.atomic_min(check[w, CI["worst"]], ti.cast(pid[p], float))
 
         @ti.kernel
-        def worst_particle(speed2: float):
-            """Lowest index of a particle at least this fast, into check[worst]."""
-            find_worst(speed2)
+        def worst_particle(w: ti.i32, speed2: float):
+            """Lowest index of a particle of world w at least this fast, into check[w, worst]."""
+            find_worst(w, speed2)
 
         @ti.kernel
-        def frame_end(row: ti.i32, j_lo: float, j_hi: float, speed2: float, e_base: ti.f64, e_near: ti.f64,
-                      need_worst: ti.i32):
-            """End of a frame in one launch, into frame_buf[row]: the checks, the diagnostics and, when the CFL
-            check failed (`need_worst`) or the energy came near its limit (total - e_base > e_near), the
-            lowest-index particle at least as fast as `speed2` (-1 otherwise)."""
-            reduce_diagnostics(row, j_lo, j_hi)
-            total = frame_buf[row, DI["kinetic"]] + frame_buf[row, DI["gravitational"]] + frame_buf[row, DI["elastic"]]
-            frame_buf[row, worst_col] = -1.0
-            if need_worst != 0 or total - e_base > e_near:
-                find_worst(speed2)
-                frame_buf[row, worst_col] = check[CI["worst"]]
+        def frame_end(row: ti.i32, io: ti.types.ndarray()):
+            """End of a frame of each selected world in one launch, into frame_buf[w, row]: the checks, the
+            diagnostics and, when the CFL check failed (need_worst) or the energy came near its limit (total -
+            e_base > e_near), the lowest-index particle at least as fast as speed2 (-1 otherwise). io rows
+            (f64): [selected, j_lo, j_hi, speed2, e_base, e_near, need_worst]."""
+            sel.select(io)
+            reduce_diagnostics(row, io)
+            ti.loop_config(serialize=True)
+            for k in range(sel.n_selected[None]):
+                w = sel.selected[k]
+                total = (frame_buf[w, row, DI["kinetic"]] + frame_buf[w, row, DI["gravitational"]]
+                         + frame_buf[w, row, DI["elastic"]])
+                frame_buf[w, row, worst_col] = -1.0
+                if io[w, 6] != 0 or total - io[w, 4] > io[w, 5]:
+                    find_worst(w, ti.cast(io[w, 3], float))
+                    frame_buf[w, row, worst_col] = check[w, CI["worst"]]
 
         self.frame_end, self.run_checks, self.worst_particle = frame_end, run_checks, worst_particle

@@ -1,6 +1,6 @@
 """Emitters: particles taken from the solver's pre-allocated pool and placed at a nozzle.
 
-`build_emit(solver)` compiles `emit(k, t, pos, direc, width, speed, travel, obj, kind, vol, mass)`, which
+`build_emit(solver)` compiles `emit(w, k, t, pos, direc, width, speed, travel, obj, kind, vol, mass)`, which
 activates the next k particles of the pool, spread across the nozzle (a deterministic hash of the
 particle index) and along the distance the jet travelled in the substep, with fresh material state.
 """
@@ -17,6 +17,7 @@ def build_emit(s):
     aux_fields = [getattr(s, a) for a in st.aux_states]
     aux_inits = [next(sp.aux_init for sp in st.specs if sp.aux == a) for a in st.aux_states]
     vec = ti.types.vector(dim, float)
+    sel = s.sel
 
     @ti.func
     def hash01(i, salt):
@@ -27,9 +28,9 @@ def build_emit(s):
         return ti.cast(h & ti.u32(0xFFFFFF), float) / 16777216.0
 
     @ti.kernel
-    def emit(k: ti.i32, t: float, pos: vec, direc: vec, width: float, speed: float, travel: float,
+    def emit(w: ti.i32, k: ti.i32, t: float, pos: vec, direc: vec, width: float, speed: float, travel: float,
              o: ti.i32, kind_: ti.i32, p_vol: float, p_mass: float):
-        n0 = n_active[None]
+        n0 = n_active[w]
         # two directions across the nozzle (the second only in 3D)
         a = ti.Vector.zero(float, dim)
         b = ti.Vector.zero(float, dim)
@@ -40,15 +41,16 @@ def build_emit(s):
             a = direc.cross(helper).normalized()
             b = direc.cross(a)
         for i in range(k):
-            p = n0 + i
+            q = n0 + i  # the new particle's index in its world
+            p = sel.start(w) + q
             off = ti.Vector.zero(float, dim)
             if ti.static(dim == 2):
-                off = a * (hash01(p, 1) - 0.5) * width
+                off = a * (hash01(q, 1) - 0.5) * width
             else:
-                r = 0.5 * width * ti.sqrt(hash01(p, 1))
-                phi = 6.283185307179586 * hash01(p, 2)
+                r = 0.5 * width * ti.sqrt(hash01(q, 1))
+                phi = 6.283185307179586 * hash01(q, 2)
                 off = r * (ti.cos(phi) * a + ti.sin(phi) * b)
-            x[p] = pos + off + direc * (hash01(p, 3) * travel)
+            x[p] = pos + off + direc * (hash01(q, 3) * travel)
             v[p] = direc * speed
             C[p] = ti.zero(C[p])
             mass[p] = p_mass
@@ -56,7 +58,7 @@ def build_emit(s):
             obj[p] = o
             kind[p] = kind_
             birth[p] = t
-            pid[p] = p  # a new particle's index: the next after every particle born before it
+            pid[p] = q  # a new particle's index: the next after every particle born before it
             if ti.static(st.has_F):
                 F[p] = ti.Matrix.identity(float, dim)
             if ti.static(st.has_J):
@@ -65,6 +67,6 @@ def build_emit(s):
                 aux_fields[q][p] = aux_inits[q]
             if ti.static(st.plastic):
                 pw[p] = 0.0
-        n_active[None] = n0 + k
+        n_active[w] = n0 + k
 
     return emit

@@ -20,6 +20,7 @@ def build_material_funcs(s) -> SimpleNamespace:  # noqa: C901 - one static branc
     auxf = [getattr(s, sp.aux) if sp.aux else None for sp in specs]  # each kind's hardening field
     has_aux = [sp.aux is not None for sp in specs]
     F, J, C, pw, vol, obj, kind, prm_f = s.F, s.J, s.C, s.plastic_work, s.vol, s.obj, s.kind, s.obj_param
+    world_of = s.sel.world_of
     volume_kinds = [sp.id for sp in specs if sp.uses_J and not sp.uses_F]  # volume ratio kept as J, not det F
 
     @ti.func
@@ -49,7 +50,7 @@ def build_material_funcs(s) -> SimpleNamespace:  # noqa: C901 - one static branc
         """Update the particle's deformation; return its Kirchhoff stress and squared wave speed."""
         tau = ti.Matrix.zero(float, dim, dim)
         c2 = 0.0
-        prm = prm_f[obj[p]]
+        prm = prm_f[world_of(p), obj[p]]
         k = kind_of(p)
         for i in ti.static(range(len(specs))):
             if ti.static(single) or k == ti.static(specs[i].id):
@@ -74,7 +75,7 @@ def build_material_funcs(s) -> SimpleNamespace:  # noqa: C901 - one static branc
     @ti.func
     def energy_density(p):
         e = 0.0
-        prm = prm_f[obj[p]]
+        prm = prm_f[world_of(p), obj[p]]
         k = kind_of(p)
         for i in ti.static(range(len(specs))):
             if ti.static(single) or k == ti.static(specs[i].id):
@@ -100,7 +101,7 @@ def build_material_funcs(s) -> SimpleNamespace:  # noqa: C901 - one static branc
     def von_mises(p):
         """Von Mises equivalent of the particle's Cauchy stress (Pa)."""
         tau = ti.Matrix.zero(float, dim, dim)
-        prm = prm_f[obj[p]]
+        prm = prm_f[world_of(p), obj[p]]
         k = kind_of(p)
         for i in ti.static(range(len(specs))):
             if ti.static(single) or k == ti.static(specs[i].id):

@@ -36,10 +36,15 @@ def unpack_diagnostics(bufs: np.ndarray, dim: int, n_objects: int, n_compiled: i
     return out
 
 
-def _by_particle(s, n: int):
-    """A function putting pool-slot arrays in particle order (row i: particle i): the binning moves
-    particles between the first `n` slots; the slots past them are the unborn particles in order."""
-    pid = s.pid.to_numpy()[:n]
+def world_slots(s, w: int, capacity: int) -> slice:
+    """The first `capacity` pool slots of world w."""
+    return slice(w * s.stride, w * s.stride + capacity)
+
+
+def _by_particle(s, w: int, n: int):
+    """A function putting world w's pool-slot arrays in particle order (row i: particle i): the binning
+    moves particles between its first `n` slots; the slots past them are the unborn particles in order."""
+    pid = s.pid.to_numpy()[world_slots(s, w, n)]
 
     def order(a: np.ndarray) -> np.ndarray:
         out = a.copy()
@@ -49,14 +54,14 @@ def _by_particle(s, n: int):
     return order
 
 
-def particle_arrays(s, names: Sequence[str], n: int, capacity: int) -> dict[str, np.ndarray]:
-    """Arrays of solver `s` over the pool's `capacity` rows in particle order, NaN past the `n` active
+def particle_arrays(s, w: int, names: Sequence[str], n: int, capacity: int) -> dict[str, np.ndarray]:
+    """Arrays of world w of solver `s` over its `capacity` rows in particle order, NaN past the `n` active
     particles; names the structure does not hold (F in an all-water scene, ...) are left out."""
     out = {}
-    order = _by_particle(s, n)
+    order, rows = _by_particle(s, w, n), world_slots(s, w, capacity)
     for name in names:
         if name == "stress":
-            s.particle_stress()
+            s.particle_stress(w)
             f = s.stress_out
         elif name in PARTICLE_ARRAYS:
             f = getattr(s, name)
@@ -64,18 +69,19 @@ def particle_arrays(s, names: Sequence[str], n: int, capacity: int) -> dict[str,
             raise KeyError(name)
         if f is None:
             continue
-        a = order(f.to_numpy()[:capacity].astype(np.float64))
+        a = order(f.to_numpy()[rows].astype(np.float64))
         a[n:] = np.nan
         out[name] = a
     return out
 
 
-def static_particle_data(s, n: int, capacity: int) -> dict[str, np.ndarray]:
-    """Per-particle material kind, object id, mass (kg), volume and birth time (s; NaN if unborn)."""
-    order = _by_particle(s, n)
-    birth = order(s.birth.to_numpy()[:capacity].astype(np.float64))
+def static_particle_data(s, w: int, n: int, capacity: int) -> dict[str, np.ndarray]:
+    """World w's per-particle material kind, object id, mass (kg), volume and birth time (s; NaN if
+    unborn)."""
+    order, rows = _by_particle(s, w, n), world_slots(s, w, capacity)
+    birth = order(s.birth.to_numpy()[rows].astype(np.float64))
     birth[n:] = np.nan
-    mass = order(s.mass.to_numpy()[:capacity].astype(np.float64))
+    mass = order(s.mass.to_numpy()[rows].astype(np.float64))
     mass[n:] = np.nan
-    return {"kind": order(s.kind.to_numpy()[:capacity]), "object": order(s.obj.to_numpy()[:capacity]),
-            "mass": mass, "volume": order(s.vol.to_numpy()[:capacity].astype(np.float64)), "birth": birth}
+    return {"kind": order(s.kind.to_numpy()[rows]), "object": order(s.obj.to_numpy()[rows]),
+            "mass": mass, "volume": order(s.vol.to_numpy()[rows].astype(np.float64)), "birth": birth}

@@ -34,20 +34,21 @@ class Scatter:
 
     def __init__(self, s):
         self.s = s
-        cap = s.sz.capacity
+        W, cap = s.worlds, s.worlds * s.stride
         self.n_slabs = 2 * ((max(s.sz.grid) // SLAB_WIDTH + 3) // 2)  # even: two colours of equal count
-        self.order = ti.field(ti.i32, cap)  # the pool slots sorted by slab (the identity once moved)
+        self.order = ti.field(ti.i32, cap)  # each world's pool slots sorted by slab (the identity once moved)
         self.key = ti.field(ti.i32, cap)  # each particle's slab while binning
-        self.slab_start = ti.field(ti.i32, self.n_slabs + 1)
-        self.cursor = ti.field(ti.i32, self.n_slabs)
-        self.n_binned = ti.field(ti.i32, ())
+        self.slab_start = ti.field(ti.i32, (W, self.n_slabs + 1))
+        self.cursor = ti.field(ti.i32, (W, self.n_slabs))
+        self.n_binned = ti.field(ti.i32, W)
         self.reorder_min = ti.field(ti.i32, ())  # REORDER_MIN, in a field: a test can lower it, nothing recompiles
         self.reorder_min[None] = REORDER_MIN
-        self.extent = ti.Vector.field(s.st.dim, float, 2)  # lowest and highest particle position
+        self.extent = ti.Vector.field(s.st.dim, float, (W, 2))  # each world's lowest and highest position
+        self.axis = ti.field(ti.i32, W)  # each world's binning axis
 
     def _scratch(self, fields) -> list:
         """(field, a scratch field of its type and shape) for each per-particle field to permute."""
-        cap, made, pairs = self.s.sz.capacity, {}, []
+        cap, made, pairs = self.s.worlds * self.s.stride, {}, []
         for f in fields:
             if isinstance(f, ti.MatrixField):
                 key = (f.dtype, f.n, f.m, f.ndim)
@@ -60,73 +61,107 @@ class Scatter:
             pairs.append((f, made[key]))
         return pairs
 
-    def build(self, stencil_base, p2g_particle, particle_state):
-        """Compile `self.rebin` (a kernel) and return the coloured P2G loop, a ti.func(dt, dx, D_inv);
-        `particle_state` lists every per-particle field the binning moves."""
+    def build(self, stencil_base, p2g_particle, particle_state):  # noqa: C901 - binning and the scatter
+        """Compile `self.rebin` (a kernel of the selected worlds: rows [selected] per world) and return the
+        coloured P2G loop, a ti.func(io) of the substep's per-world rows; `particle_state` lists every
+        per-particle field the binning moves."""
         s, dim = self.s, self.s.st.dim
         pairs = self._scratch(particle_state)
-        x, n_active, max_c = s.x, s.n_active, s.max_c
-        extent, reorder_min = self.extent, self.reorder_min
+        x, n_active, max_c, sel, dxf = s.x, s.n_active, s.max_c, s.sel, s.dx
+        extent, reorder_min, axis_of = self.extent, self.reorder_min, self.axis
         order, key, slab_start, cursor, n_binned, n_slabs = (self.order, self.key, self.slab_start, self.cursor,
                                                               self.n_binned, self.n_slabs)
 
         @ti.kernel
-        def rebin():
-            """Sort the active particles into slabs along the axis of their largest extent (stable: within a
-            slab by pool slot), and move them there, so the binning, and with it the order of the scatter's
-            sums, is deterministic."""
-            n = n_active[None]
-            extent[0] = ti.Vector([1e30] * dim)
-            extent[1] = ti.Vector([-1e30] * dim)
-            for p in range(n):
-                ti.atomic_min(extent[0], x[p])
-                ti.atomic_max(extent[1], x[p])
-            span = extent[1] - extent[0]
-            axis, widest = 0, span[0]
-            for d in ti.static(range(1, dim)):
-                if span[d] > widest:
-                    axis, widest = d, span[d]
-            for k in range(n_slabs):
-                cursor[k] = 0
-            for p in range(n):
-                base, fx = stencil_base(x[p])
-                k = 0
-                for d in ti.static(range(dim)):
-                    if d == axis:
-                        k = base[d] // SLAB_WIDTH
-                key[p] = k
-                ti.atomic_add(cursor[k], 1)
-            slab_start[0] = 0
+        def rebin(io: ti.types.ndarray()):
+            """Sort each selected world's active particles into slabs along the axis of its largest extent
+            (stable: within a slab by pool slot), and move them there, so the binning, and with it the order
+            of the scatter's sums, is deterministic."""
+            sel.select(io)
             ti.loop_config(serialize=True)
-            for k in range(n_slabs):
-                slab_start[k + 1] = slab_start[k] + cursor[k]
-                cursor[k] = slab_start[k]
+            for k in range(sel.n_selected[None]):
+                w = sel.selected[k]
+                extent[w, 0] = ti.Vector([1e30] * dim)
+                extent[w, 1] = ti.Vector([-1e30] * dim)
+            n = sel.most[None]
+            for i in range(sel.span(n)):
+                w, j = sel.item(i, n)
+                if j < n_active[w]:
+                    p = sel.start(w) + j
+                    ti.atomic_min(extent[w, 0], x[p])
+                    ti.atomic_max(extent[w, 1], x[p])
             ti.loop_config(serialize=True)
-            for p in range(n):
-                k = key[p]
-                order[cursor[k]] = p
-                cursor[k] += 1
-            n_move = ti.select(n >= reorder_min[None], n, 0)  # (a loop under an `if` would run serially)
+            for k in range(sel.n_selected[None]):
+                w = sel.selected[k]
+                span = extent[w, 1] - extent[w, 0]
+                axis, widest = 0, span[0]
+                for d in ti.static(range(1, dim)):
+                    if span[d] > widest:
+                        axis, widest = d, span[d]
+                axis_of[w] = axis
+            for i in range(sel.span(n_slabs)):
+                w, k = sel.item(i, n_slabs)
+                cursor[w, k] = 0
+            for i in range(sel.span(n)):
+                w, j = sel.item(i, n)
+                if j < n_active[w]:
+                    p = sel.start(w) + j
+                    base, fx = stencil_base(w, x[p])
+                    k = 0
+                    for d in ti.static(range(dim)):
+                        if d == axis_of[w]:
+                            k = base[d] // SLAB_WIDTH
+                    key[p] = k
+                    ti.atomic_add(cursor[w, k], 1)
+            ti.loop_config(serialize=True)
+            for k in range(sel.n_selected[None]):
+                w = sel.selected[k]
+                slab_start[w, 0] = 0
+                for sl in range(n_slabs):
+                    slab_start[w, sl + 1] = slab_start[w, sl] + cursor[w, sl]
+                    cursor[w, sl] = slab_start[w, sl]
+                p0 = sel.start(w)
+                for j in range(n_active[w]):
+                    p = p0 + j
+                    sl = key[p]
+                    order[p0 + cursor[w, sl]] = p
+                    cursor[w, sl] += 1
             for q in ti.static(range(len(pairs))):  # every per-particle field into slab order
-                for j in range(n_move):
-                    pairs[q][1][j] = pairs[q][0][order[j]]
-                for j in range(n_move):
-                    pairs[q][0][j] = pairs[q][1][j]
-            for j in range(n_move):  # moved: slot j is the j-th of the slab order
-                order[j] = j
-            n_binned[None] = n
+                for i in range(sel.span(n)):  # (worlds under reorder_min move nothing: j < 0 below)
+                    w, j = sel.item(i, n)
+                    if j < ti.select(n_active[w] >= reorder_min[None], n_active[w], 0):
+                        p = sel.start(w) + j
+                        pairs[q][1][p] = pairs[q][0][order[p]]
+                for i in range(sel.span(n)):
+                    w, j = sel.item(i, n)
+                    if j < ti.select(n_active[w] >= reorder_min[None], n_active[w], 0):
+                        p = sel.start(w) + j
+                        pairs[q][0][p] = pairs[q][1][p]
+            for i in range(sel.span(n)):  # moved: slot j is the j-th of the slab order
+                w, j = sel.item(i, n)
+                if j < ti.select(n_active[w] >= reorder_min[None], n_active[w], 0):
+                    p = sel.start(w) + j
+                    order[p] = p
+            ti.loop_config(serialize=True)
+            for k in range(sel.n_selected[None]):
+                w = sel.selected[k]
+                n_binned[w] = n_active[w]
 
         self.rebin = rebin
+        half = n_slabs // 2
 
         @ti.func
-        def p2g_colored(dt, dx, D_inv):
+        def p2g_colored(io: ti.template()):
             for color in ti.static(range(2)):
                 ti.loop_config(block_dim=1)
-                for k in range(n_slabs // 2):  # every other slab in parallel, each slab serially
+                for i in range(sel.span(half)):  # every other slab in parallel, each slab serially
+                    w, k = sel.item(i, half)
+                    dt, dx = io[w, 1], dxf[w]
+                    D_inv = s.d_inv[w]
                     sl = 2 * k + color
                     c2 = 0.0  # the slab's largest squared wave speed: one atomic per slab, not per particle
-                    for j in range(slab_start[sl], slab_start[sl + 1]):
-                        c2 = ti.max(c2, p2g_particle(order[j], dt, dx, D_inv, False))
-                    ti.atomic_max(max_c[None], c2)
+                    for j in range(slab_start[w, sl], slab_start[w, sl + 1]):
+                        c2 = ti.max(c2, p2g_particle(order[sel.start(w) + j], dt, dx, D_inv, False))
+                    ti.atomic_max(max_c[w], c2)
 
         return p2g_colored

@@ -23,6 +23,7 @@ from .settings import WALL_TYPES, Domain, Numerics, TimeStepping, Walls
 from .solver import CI, FRAME_BLOCK, Sizes, Structure, bucketed, get_solver, slab_budget
 from .state import restore_state, take_state
 from .upload import upload
+from .worlds import WorldArgs
 
 MASS_MODELS = ("consistent", "legacy")
 GRADV_LIMIT = 0.2  # dt <= 0.2 / |grad v| (Sun, Shinar, Schroeder 2020)
@@ -110,7 +111,7 @@ class Simulation:
         """Take world `world` of `solver` (its fields and kernels) and load the initial state into it."""
         self.solver, self.world = solver, world
         self._maxima, self._n_active = upload(self)
-        self._maxima_out = np.zeros(3, self._maxima_dtype())  # the substep's squared maxima, written by it
+        self._io = WorldArgs(solver.worlds, world, self._maxima_dtype(), self.time_cfg.j_range)
         self.t, self.step_count = 0.0, 0
         self._emitted = [0] * len(self.emitters)
         self._stats = StepStats()
@@ -118,7 +119,7 @@ class Simulation:
         self._last_dt = 0.0
         self._travel = 0.0  # cells the fastest particle may have moved since the last binning
         self._rebin()
-        self.solver.run_checks(*self.time_cfg.j_range)  # compiled now rather than while stepping
+        self.solver.run_checks(self._io.check)  # compiled now rather than while stepping
         first = self.diagnostics()
         self.initial_diagnostics = first
         self._energy_scale = (abs(first["kinetic"]) + abs(first["elastic"])
@@ -190,7 +191,7 @@ class Simulation:
                 continue
             pv = e.particle_volume if self.mass_model == "consistent" else (0.5 * self.domain.dx) ** self.domain.dim
             pm = pv * e.material.density
-            s.emit(n_new, self.t, list(e.position), list(e.direction), e.width, e.speed, e.speed * dt,
+            s.emit(self.world, n_new, self.t, list(e.position), list(e.direction), e.width, e.speed, e.speed * dt,
                    len(self.objects) + k, int(e.material.kind), pv, pm)
             self._emitted[k] += n_new
             self._n_active += n_new
@@ -200,42 +201,60 @@ class Simulation:
     def _rebin(self) -> None:
         """Sort particles into slabs along the axis of largest extent for the lock-free scatter (on the
         device, `engine.scatter`)."""
+        if self.structure.scatter == "colored":
+            self.solver.rebin(self._io.rebin)
+        self._binned()
+
+    def _binned(self) -> None:
+        """The host's record of a re-binning (engine.batch re-bins several worlds in one launch)."""
         self._travel = 0.0
-        if self.structure.scatter != "colored":
-            return
-        self.solver.rebin()
         self._n_binned = self.n_active
 
-    def _maybe_rebin(self, v: float, dt: float) -> None:
-        """Re-bin before particles could have crossed into another slab's writing range."""
+    def _needs_rebin(self, v: float, dt: float) -> bool:
+        """Whether to re-bin before this substep: before particles could have crossed into another slab's
+        writing range."""
         if self.structure.scatter != "colored":
-            return
+            return False
         dx = self.domain.dx
         self._travel += v * self._last_dt / dx
         unbinned = self._n_active - self._n_binned
-        if self._travel + 2.0 * v * dt / dx > slab_budget(self.numerics.stencil) or unbinned > 0.1 * self.n_active:
-            self._rebin()
+        return self._travel + 2.0 * v * dt / dx > slab_budget(self.numerics.stencil) or unbinned > 0.1 * self.n_active
+
+    def _plan_substep(self, t_end: float) -> tuple[float, float, float, bool]:
+        """(dt, wave speed, particle speed, whether to re-bin first) of the next substep towards t_end;
+        emits the particles due in it."""
+        dt, c, v = self._next_dt(t_end)
+        if self.emitters:
+            self._emit(dt)
+        return dt, c, v, self._needs_rebin(v, dt)
+
+    def _stepped(self, dt: float, c: float, v: float, maxima: np.ndarray, stats: StepStats) -> bool:
+        """The host's record of a substep of dt (the squared maxima it wrote); True when the checks are due."""
+        self._maxima = maxima
+        self._last_dt = dt
+        stats.add(dt, c, v, self.domain.dx)
+        self.t += dt
+        self.step_count += 1
+        return self.step_count % self.time_cfg.check_every == 0
+
+    def _reached(self, t_end: float) -> bool:
+        return self.t >= t_end - 1e-12 * max(1.0, t_end)
 
     def advance(self, t_end: float, *, final_check: bool = True) -> StepStats:
         """Step until time t_end (s). Raises SimulationDiverged when a check fails (the checks of the last
         substep are left to the caller with `final_check=False`, as `frames` does on the device)."""
-        s, tc, dx = self.solver, self.time_cfg, self.domain.dx
+        s, io, w = self.solver, self._io.step, self.world
         stats = StepStats()
         t0 = time.perf_counter()
-        while self.t < t_end - 1e-12 * max(1.0, t_end):
-            dt, c, v = self._next_dt(t_end)
-            if self.emitters:
-                self._emit(dt)
-            self._maybe_rebin(v, dt)
-            s.substep(dt, self._maxima_out)
-            self._maxima = self._maxima_out
+        while not self._reached(t_end):
+            dt, c, v, rebin = self._plan_substep(t_end)
+            if rebin:
+                self._rebin()
+            io[w, 1] = dt
+            s.substep(io)
             if not s.stepped:  # a fresh solver's first substep compiled the kernel: not stepping time
                 s.stepped, t0 = True, time.perf_counter()
-            self._last_dt = dt
-            stats.add(dt, c, v, dx)
-            self.t += dt
-            self.step_count += 1
-            if self.step_count % tc.check_every == 0:
+            if self._stepped(dt, c, v, io[w, 2:], stats):
                 self._check(stats)
         stats.wall = time.perf_counter() - t0
         if final_check:
@@ -289,12 +308,16 @@ class Simulation:
         return None
 
     def _worst_now(self) -> float:
-        self.solver.worst_particle(self._maxima[1] * 0.999999)
-        return self.solver.check[CI["worst"]]
+        self.solver.worst_particle(self.world, self._maxima[1] * 0.999999)
+        return self.solver.check[self.world, CI["worst"]]
 
     def _check(self, stats: StepStats) -> None:
-        lo, hi = self.time_cfg.j_range
-        fail = self._failure(self.solver.run_checks(lo, hi).to_numpy(), stats, self._worst_now)
+        self.solver.run_checks(self._io.check)
+        self._check_row(self._io.check[self.world, 3:], stats)
+
+    def _check_row(self, ck: np.ndarray, stats: StepStats) -> None:
+        """Raise SimulationDiverged when the check vector `ck` (run_checks' row of this world) failed."""
+        fail = self._failure(ck, stats, self._worst_now)
         if fail:
             raise SimulationDiverged(check=fail[0], time=self.t, step=self.step_count, particle=fail[1],
                                      detail=fail[2], cfl=self._cfl(stats))
@@ -307,17 +330,22 @@ class Simulation:
     def _energy_growth(self, total: float, injected: float) -> tuple[float, float]:
         return total - self.initial_diagnostics["total"] - injected, self._energy_limit(injected)[1]
 
-    def _end_frame(self, row: int, stats: StepStats) -> None:
-        lo, hi = self.time_cfg.j_range
+    def _frame_args(self, io: np.ndarray, stats: StepStats) -> None:
+        """This world's row of frame_end's arguments (engine.diagnostics)."""
         base, limit = self._energy_limit(self._injected)
-        self.solver.frame_end(row, lo, hi, self._maxima[1] * 0.999999, base, 0.999 * limit,
-                              int(stats.cfl_advective > 1.0))
+        io[self.world, 3:] = (self._maxima[1] * 0.999999, base, 0.999 * limit, int(stats.cfl_advective > 1.0))
 
-    def _drain(self, pending: list) -> Iterator[Frame]:
-        """Pull the block of frame results and yield its frames, raising at the first failed check."""
+    def _end_frame(self, row: int, stats: StepStats) -> None:
+        self._frame_args(self._io.frame, stats)
+        self.solver.frame_end(row, self._io.frame)
+
+    def _drain(self, pending: list, rows: np.ndarray | None = None) -> Iterator[Frame]:
+        """Pull the block of frame results (or take `rows`, this world's block already pulled) and yield
+        its frames, raising at the first failed check."""
         if not pending:
             return
-        rows = self.solver.frame_buf.to_numpy()
+        if rows is None:
+            rows = self.solver.frame_buf.to_numpy()[self.world]
         n_out = self.solver.n_diag_out
         diags = self._unpack(rows[:len(pending), :n_out])
         block, pending[:] = list(pending), []
@@ -338,8 +366,8 @@ class Simulation:
     def diagnostics(self) -> dict:
         """Energies (J), mass (kg), momenta, max speed, and per-object centre of mass, velocity, bbox."""
         s = self.solver  # the frame-end kernel into its scratch row (its checks and worst particle unused)
-        s.frame_end(FRAME_BLOCK, -math.inf, math.inf, math.inf, 0.0, math.inf, 0)
-        return self._unpack(s.frame_buf.to_numpy()[FRAME_BLOCK:, :s.n_diag_out])[0]
+        s.frame_end(FRAME_BLOCK, self._io.diagnostics)
+        return self._unpack(s.frame_buf.to_numpy()[self.world, FRAME_BLOCK:, :s.n_diag_out])[0]
 
     def _unpack(self, bufs: np.ndarray) -> list[dict]:
         """One diagnostics dict per row of `bufs` (rows of the solver's diagnostics layout)."""
@@ -350,11 +378,11 @@ class Simulation:
 
         Names: x (m), v (m/s), C (1/s), F, J, the materials' hardening variables (Jp, ...), stress (von Mises
         Cauchy stress, Pa)."""
-        return particle_arrays(self.solver, names, self.n_active, self.capacity)
+        return particle_arrays(self.solver, self.world, names, self.n_active, self.capacity)
 
     def static_particle_data(self) -> dict[str, np.ndarray]:
         """Per-particle material kind, object id, mass (kg), volume and birth time (s; NaN if unborn)."""
-        return static_particle_data(self.solver, self.n_active, self.capacity)
+        return static_particle_data(self.solver, self.world, self.n_active, self.capacity)
 
     # ------------------------------------------------------------------ checkpoint state (engine.state)
     def state(self) -> dict[str, np.ndarray]:

@@ -22,6 +22,7 @@ from .materials import AUX_STATES, N_PARAMS
 from .scatter import SLAB_WIDTH, Scatter, slab_budget
 from .structure import Sizes, Structure, bucket, bucketed
 from .substep import build_substep
+from .worlds import Worlds, world_stride
 from .transfer import build_transfer
 
 __all__ = ["CHECK", "CI", "DI", "DIAG", "FRAME_BLOCK", "N_CHECK", "N_DIAG", "SLAB_WIDTH", "Sizes", "Solver",
@@ -44,7 +45,10 @@ class Solver:
 
     def __init__(self, st: Structure, sz: Sizes):
         self.st, self.sz = st, sz
-        dim, cap = st.dim, sz.capacity
+        dim, W = st.dim, sz.worlds
+        self.worlds = W
+        self.stride = world_stride(sz.capacity, W)  # pool slots per world (engine.worlds)
+        cap = W * self.stride
         self.x = ti.Vector.field(dim, float, cap)
         self.v = ti.Vector.field(dim, float, cap)
         self.C = ti.Matrix.field(dim, dim, float, cap)
@@ -58,31 +62,34 @@ class Solver:
         self.obj = ti.field(ti.i32, cap)
         self.kind = ti.field(ti.i32, cap)
         self.birth = ti.field(float, cap)
-        self.pid = ti.field(ti.i32, cap)  # the particle in each pool slot (binning moves particles between slots)
-        self.n_active = ti.field(ti.i32, ())
-        self.obj_param = ti.Vector.field(N_PARAMS, float, sz.n_objects)
-        self.grid_v = ti.Vector.field(dim, float, sz.grid)
-        self.grid_m = ti.field(float, sz.grid)
-        self.grid_v0 = ti.Vector.field(dim, float, sz.grid) if st.transfer == "flip" else None
-        self.grid_n = ti.Vector.field(dim, ti.i32, ())  # real node counts (<= the compiled sz.grid)
-        self.box = ti.Vector.field(dim, ti.i32, 2)  # the nodes a substep touches: box[0] <= node < box[1]
-        self.n_obj = ti.field(ti.i32, ())  # real number of objects (<= sz.n_objects)
-        self.wall_type = ti.field(ti.i32, 2 * dim)
-        self.wall_mu = ti.field(float, 2 * dim)
-        self.gravity = ti.Vector.field(dim, float, ())
+        self.pid = ti.field(ti.i32, cap)  # the particle (of its world) in each pool slot (binning moves them)
+        # one row per world from here on
+        self.n_active = ti.field(ti.i32, W)
+        self.obj_param = ti.Vector.field(N_PARAMS, float, (W, sz.n_objects))
+        self.grid_v = ti.Vector.field(dim, float, (W, *sz.grid))
+        self.grid_m = ti.field(float, (W, *sz.grid))
+        self.grid_v0 = ti.Vector.field(dim, float, (W, *sz.grid)) if st.transfer == "flip" else None
+        self.grid_n = ti.Vector.field(dim, ti.i32, W)  # real node counts (<= the compiled sz.grid)
+        self.box = ti.Vector.field(dim, ti.i32, (W, 2))  # the nodes a substep touches: box[w,0] <= node < box[w,1]
+        self.n_obj = ti.field(ti.i32, W)  # real number of objects (<= sz.n_objects)
+        self.wall_type = ti.field(ti.i32, (W, 2 * dim))
+        self.wall_mu = ti.field(float, (W, 2 * dim))
+        self.gravity = ti.Vector.field(dim, float, W)
         # geometry: grid origin (m), dx, padding cells, domain upper corner
-        self.origin = ti.Vector.field(dim, float, ())
-        self.upper = ti.Vector.field(dim, float, ())
-        self.dx = ti.field(float, ())
-        self.pad = ti.field(ti.i32, ())
-        self.flip_ratio = ti.field(float, ())
+        self.origin = ti.Vector.field(dim, float, W)
+        self.upper = ti.Vector.field(dim, float, W)
+        self.dx = ti.field(float, W)
+        self.pad = ti.field(ti.i32, W)
+        self.flip_ratio = ti.field(float, W)
+        self.d_inv = ti.field(float, W)  # each world's APIC D^-1 factor, 4 / dx^2 (quadratic) or 3 / dx^2
         # per-substep maxima for the time step: wave speed, particle speed, |grad v|
-        self.max_c = ti.field(float, ())
-        self.max_v = ti.field(float, ())
-        self.max_gradv = ti.field(float, ())
+        self.max_c = ti.field(float, W)
+        self.max_v = ti.field(float, W)
+        self.max_gradv = ti.field(float, W)
         self.stress_out = ti.field(float, cap)
         # each substep's affine momentum from the stress pass, for P2G (scratch; Structure.stress_pass)
         self.affine = ti.Matrix.field(dim, dim, float, cap) if st.stress_pass else None
+        self.sel = Worlds(self)  # which worlds a launch works on (engine.worlds)
         self.frame = FramePass(self)  # per-frame diagnostics and checks (engine.diagnostics)
         self.frame_buf, self.check = self.frame.frame_buf, self.frame.check
         self.n_diag_out, self.frame_width = self.frame.n_diag_out, self.frame.frame_width
@@ -113,8 +120,9 @@ class Solver:
             self.emit = build_emit(self)
 
     def _build_state_kernels(self, mat) -> None:
-        """load (a scene's particles into the pool), reset (every field to zero) and particle_stress."""
-        st, cap = self.st, self.sz.capacity
+        """load (a scene's particles into a world), configure (a world's settings), reset (a world's fields to
+        zero) and particle_stress."""
+        st, stride = self.st, self.stride
         dim = st.dim
         x, v, C, F, J, pw = self.x, self.v, self.C, self.F, self.J, self.plastic_work
         mass, vol, obj, kind, birth, n_active = self.mass, self.vol, self.obj, self.kind, self.birth, self.n_active
@@ -123,65 +131,94 @@ class Solver:
         aux_inits = [next(sp.aux_init for sp in st.specs if sp.aux == a) for a in st.aux_states]
         n_binned, slab_start, n_slabs, check = self.n_binned, self.slab_start, self.n_slabs, self.check
         max_c, max_v, max_gradv, stress_out = self.max_c, self.max_v, self.max_gradv, self.stress_out
-        fp = self.frame
+        fp, sel = self.frame, self.sel
+        grid_n, n_obj, wall_type, wall_mu, gravity = self.grid_n, self.n_obj, self.wall_type, self.wall_mu, self.gravity
+        origin, upper, dxf, pad, flip_ratio, obj_param = (self.origin, self.upper, self.dx, self.pad,
+                                                          self.flip_ratio, self.obj_param)
+        n_params = obj_param.n
 
         @ti.kernel
-        def load(xs: ti.types.ndarray(), vs: ti.types.ndarray(), ms: ti.types.ndarray(),
+        def load(w: ti.i32, xs: ti.types.ndarray(), vs: ti.types.ndarray(), ms: ti.types.ndarray(),
                  vols: ti.types.ndarray(), objs: ti.types.ndarray(), kinds_: ti.types.ndarray(),
                  js: ti.types.ndarray(), n: ti.i32):
-            for p in range(n):
+            for i in range(n):
+                p = sel.start(w) + i
                 for d in ti.static(range(dim)):
-                    x[p][d] = xs[p, d]
-                    v[p][d] = vs[p, d]
-                mass[p] = ms[p]
-                vol[p] = vols[p]
-                obj[p] = objs[p]
-                kind[p] = kinds_[p]
+                    x[p][d] = xs[i, d]
+                    v[p][d] = vs[i, d]
+                mass[p] = ms[i]
+                vol[p] = vols[i]
+                obj[p] = objs[i]
+                kind[p] = kinds_[i]
                 birth[p] = 0.0
-                pid[p] = p
+                pid[p] = i
                 C[p] = ti.zero(C[p])
                 if ti.static(st.has_F):
                     F[p] = ti.Matrix.identity(float, dim)
                 if ti.static(st.has_J):
-                    J[p] = js[p]
+                    J[p] = js[i]
                 for q in ti.static(range(len(aux_fields))):
                     aux_fields[q][p] = aux_inits[q]
                 if ti.static(st.plastic):
                     pw[p] = 0.0
-            n_active[None] = n
-            n_binned[None] = 0
+            n_active[w] = n
+            n_binned[w] = 0
+
+        @ti.kernel
+        def configure(w: ti.i32, params: ti.types.ndarray(), ints: ti.types.ndarray(), reals: ti.types.ndarray()):
+            """World w's settings: parameter rows; ints = grid_n (dim), n_obj, pad, wall types (2 dim);
+            reals = wall friction (2 dim), gravity, origin, upper (dim each), dx, flip ratio."""
+            for o, k in ti.ndrange(params.shape[0], n_params):
+                obj_param[w, o][k] = params[o, k]
+            ti.loop_config(serialize=True)
+            for _ in range(1):
+                for d in ti.static(range(dim)):
+                    grid_n[w][d] = ints[d]
+                    gravity[w][d] = reals[2 * dim + d]
+                    origin[w][d] = reals[3 * dim + d]
+                    upper[w][d] = reals[4 * dim + d]
+                n_obj[w] = ints[dim]
+                pad[w] = ints[dim + 1]
+                for k in ti.static(range(2 * dim)):
+                    wall_type[w, k] = ints[dim + 2 + k]
+                    wall_mu[w, k] = reals[k]
+                dxf[w] = reals[5 * dim]
+                flip_ratio[w] = reals[5 * dim + 1]
 
         pool = [f for f in (*self.particle_state, stress_out, self.affine, self.order, self.scatter.key)
                 if f is not None]
         grids = [f for f in (self.grid_v, self.grid_m, self.grid_v0) if f is not None]
+        per_world_blocks = fp.blocks_per_world
 
         @ti.kernel
-        def reset():
-            """Every field back to zero, as in a fresh process: a cached solver carries nothing from the
+        def reset(w: ti.i32):
+            """World w's fields back to zero, as in a fresh process: a cached solver carries nothing from the
             scene it ran before into the next one."""
             for f in ti.static(pool):
-                for p in range(cap):
-                    f[p] = ti.zero(f[p])
+                for i in range(stride):
+                    f[sel.start(w) + i] = ti.zero(f[sel.start(w) + i])
             for f in ti.static(grids):
-                for I in ti.grouped(f):
-                    f[I] = ti.zero(f[I])
+                for I in ti.grouped(ti.ndrange(*self.sz.grid)):
+                    f[w, I] = ti.zero(f[w, I])
             for f in ti.static((fp.part, fp.part_obj, fp.part_ck)):
-                for I in ti.grouped(f):
-                    f[I] = 0.0
+                for b in range(per_world_blocks):
+                    for I in ti.grouped(ti.ndrange(*f.shape[1:])):
+                        f[w * per_world_blocks + b, I] = 0.0
             for i in range(N_CHECK):
-                check[i] = 0.0
+                check[w, i] = 0.0
             for i in range(n_slabs + 1):
-                slab_start[i] = 0
-            max_c[None] = 0.0
-            max_v[None] = 0.0
-            max_gradv[None] = 0.0
-            n_active[None] = 0
-            n_binned[None] = 0
+                slab_start[w, i] = 0
+            max_c[w] = 0.0
+            max_v[w] = 0.0
+            max_gradv[w] = 0.0
+            n_active[w] = 0
+            n_binned[w] = 0
 
         @ti.kernel
-        def particle_stress():
-            """Von Mises equivalent of the Cauchy stress (Pa) of each particle, into stress_out."""
-            for p in range(n_active[None]):
+        def particle_stress(w: ti.i32):
+            """Von Mises equivalent of the Cauchy stress (Pa) of each particle of world w, into stress_out."""
+            for i in range(n_active[w]):
+                p = sel.start(w) + i
                 stress_out[p] = mat.von_mises(p)
 
-        self.load, self.reset, self.particle_stress = load, reset, particle_stress
+        self.load, self.reset, self.particle_stress, self.configure = load, reset, particle_stress, configure

@@ -8,6 +8,7 @@ from .materials import AUX_STATES
 
 STATE_FIELDS = ("x", "v", "C", "F", "J", *AUX_STATES, "plastic_work", "mass", "vol", "obj", "kind", "birth",
                 "pid", "order", "slab_start", "n_active", "n_binned")
+PER_WORLD = ("slab_start", "n_active", "n_binned")  # one row per world; the rest: the world's pool slots
 STATE_SCALARS = ("t", "step_count", "_injected", "_last_dt", "_travel", "_n_binned", "_n_active",
                  "_energy_scale")
 
@@ -19,7 +20,7 @@ def take_state(sim) -> dict[str, np.ndarray]:
     for name in STATE_FIELDS:
         f = getattr(s, name, None)
         if f is not None:
-            out[f"field.{name}"] = f.to_numpy()
+            out[f"field.{name}"] = _world_part(sim, name, f.to_numpy())
     for name in STATE_SCALARS:
         out[f"host.{name}"] = np.asarray(getattr(sim, name, 0))
     out["host._maxima"] = np.array(sim._maxima, dtype=np.float64)  # a copy: the substep rewrites its buffer
@@ -37,12 +38,28 @@ def restore_state(sim, state: dict[str, np.ndarray]) -> None:
         key = f"field.{name}"
         if f is None:
             continue
-        if key not in state or tuple(state[key].shape) != tuple(f.to_numpy().shape):
+        whole = f.to_numpy()
+        if key not in state or tuple(state[key].shape) != _world_part(sim, name, whole).shape:
             raise ValueError(f"checkpoint: field {name} missing or of another shape (not this scene?)")
-        f.from_numpy(np.asarray(state[key]))
+        value = np.asarray(state[key])
+        if name in PER_WORLD:
+            whole[sim.world] = value
+        else:
+            lo = sim.world * s.stride
+            whole[lo:lo + s.stride] = value + (lo if name == "order" else 0)
+        f.from_numpy(whole)
     for name in STATE_SCALARS:
         setattr(sim, name, np.asarray(state[f"host.{name}"]).item())
     sim._maxima = np.asarray(state["host._maxima"], dtype=np.float64).copy()
     sim._emitted = [int(n) for n in np.asarray(state["host._emitted"]).reshape(-1)]
     sim.initial_diagnostics = {k.split(".", 1)[1]: (v.item() if v.ndim == 0 else v.copy())
                                for k, v in state.items() if k.startswith("initial.")}
+
+
+def _world_part(sim, name: str, whole: np.ndarray) -> np.ndarray:
+    """The simulation's own world of a field's array (pool slots as offsets within the world)."""
+    if name in PER_WORLD:
+        return np.asarray(whole[sim.world])
+    lo = sim.world * sim.solver.stride
+    part = whole[lo:lo + sim.solver.stride]
+    return part - lo if name == "order" else part

@@ -67,9 +67,10 @@ class Structure:
 
 @dataclass(frozen=True)
 class Sizes:
-    capacity: int
-    grid: tuple[int, ...]
-    n_objects: int
+    capacity: int  # particles of one world
+    grid: tuple[int, ...]  # nodes of one world's grid
+    n_objects: int  # objects of one world
+    worlds: int = 1  # worlds stepped together (engine.batch), each with these sizes
 
 
 def bucket(n: int, floor: int, step: int = 8) -> int:
@@ -85,4 +86,4 @@ def bucket(n: int, floor: int, step: int = 8) -> int:
 
 def bucketed(sz: Sizes) -> Sizes:
     return Sizes(capacity=bucket(sz.capacity, 1024), grid=tuple(bucket(g, 16) for g in sz.grid),
-                 n_objects=bucket(sz.n_objects, 4, step=4))
+                 n_objects=bucket(sz.n_objects, 4, step=4), worlds=1 << (sz.worlds - 1).bit_length())

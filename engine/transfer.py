@@ -40,10 +40,10 @@ def stencil_base_func(s):
     origin, dxf, grid_n = s.origin, s.dx, s.grid_n
 
     @ti.func
-    def stencil_base(xp):
-        Xp = (xp - origin[None]) / dxf[None]
+    def stencil_base(w, xp):
+        Xp = (xp - origin[w]) / dxf[w]
         base = ti.cast(ti.floor(Xp - shift), ti.i32)
-        base = ti.max(ti.min(base, grid_n[None] - S), 0)  # never index outside the grid
+        base = ti.max(ti.min(base, grid_n[w] - S), 0)  # never index outside the grid
         return base, Xp - ti.cast(base, float)
 
     return stencil_base
@@ -61,92 +61,92 @@ def build_transfer(s, constitutive) -> SimpleNamespace:  # noqa: C901 - the tran
     x, v, C, mass, vol, affine_f = s.x, s.v, s.C, s.mass, s.vol, s.affine
     grid_v, grid_m, grid_v0, grid_n = s.grid_v, s.grid_m, s.grid_v0, s.grid_n
     wall_type, wall_mu, gravity, upper, pad = s.wall_type, s.wall_mu, s.gravity, s.upper, s.pad
-    flip_ratio = s.flip_ratio
+    flip_ratio, world_of = s.flip_ratio, s.sel.world_of
 
     @ti.func
-    def stencil_of(p):
-        base, fx = stencil_base(x[p])
+    def stencil_of(w, p):
+        base, fx = stencil_base(w, x[p])
         return base, fx, weights(fx)
 
     # ---------------------------------------------------------------- walls
     @ti.func
-    def mirror_of(node, d: ti.template()):
+    def mirror_of(w, node, d: ti.template()):
         """(side, mirror index along d) of a node beyond a sticky or slip wall on axis d, else (-1, node[d]):
         the node 2 f - i, reflected about the face node f."""
-        lo_node, hi_node = pad[None], grid_n[None][d] - 2 - pad[None]
+        lo_node, hi_node = pad[w], grid_n[w][d] - 2 - pad[w]
         side, m = -1, node[d]
-        if node[d] < lo_node and wall_type[2 * d] != WALL_SEPARATE:
+        if node[d] < lo_node and wall_type[w, 2 * d] != WALL_SEPARATE:
             side, m = 2 * d, 2 * lo_node - node[d]
-        elif node[d] > hi_node and wall_type[2 * d + 1] != WALL_SEPARATE:
+        elif node[d] > hi_node and wall_type[w, 2 * d + 1] != WALL_SEPARATE:
             side, m = 2 * d + 1, 2 * hi_node - node[d]
         return side, m
 
     @ti.func
-    def image(vec, side, d: ti.template()):
+    def image(w, vec, side, d: ti.template()):
         """The wall image of a vector: odd for sticky walls, normal component odd for slip walls."""
         out = -vec
-        if wall_type[side] == WALL_SLIP:
+        if wall_type[w, side] == WALL_SLIP:
             out = vec
             out[d] = -vec[d]
         return out
 
     @ti.func
-    def wall_read(field: ti.template(), node):
-        """field[node], or with image walls the image of its mirror node when node lies beyond a wall."""
-        g = field[node]
+    def wall_read(w, field: ti.template(), node):
+        """field[w, node], or with image walls the image of its mirror node when node lies beyond a wall."""
+        g = field[w, node]
         if ti.static(images):
             mn = node
             sides = ti.Vector([-1] * dim)
             for d in ti.static(range(dim)):  # corners: reflected about every wall they lie beyond
-                side, m = mirror_of(mn, d)
+                side, m = mirror_of(w, mn, d)
                 sides[d] = side
                 mn[d] = m
-            g = field[mn]
+            g = field[w, mn]
             for d in ti.static(range(dim)):
                 if sides[d] >= 0:
-                    g = image(g, sides[d], d)
+                    g = image(w, g, sides[d], d)
         return g
 
     @ti.func
-    def fold_node(node, d: ti.template(), dt):
+    def fold_node(w, node, d: ti.template(), dt):
         """Image walls: add the image of a wall node's mass and momentum (with its gravity impulse mirrored
         too) to its mirror node, so that the nodes inside see the body and its mirror image."""
-        side, m = mirror_of(node, d)
-        if side >= 0 and grid_m[node] > 0:
+        side, m = mirror_of(w, node, d)
+        if side >= 0 and grid_m[w, node] > 0:
             mn = node
             mn[d] = m
-            impulse = dt * grid_m[node] * gravity[None]
-            grid_v[mn] += image(grid_v[node] + impulse, side, d) - impulse
-            grid_m[mn] += grid_m[node]
+            impulse = dt * grid_m[w, node] * gravity[w]
+            grid_v[w, mn] += image(w, grid_v[w, node] + impulse, side, d) - impulse
+            grid_m[w, mn] += grid_m[w, node]
 
     @ti.func
-    def wall_velocity(v_node, node):
+    def wall_velocity(w, v_node, node):
         """The node velocity after the walls. Node pad is x = 0 and node pad + cells is x = size: the nodes
         on and beyond a face are wall nodes. Sticky stops them, slip removes their normal velocity, separate
         only the part into the wall (vn < 0), so a body bounces and lifts off but does not sink in."""
         gv = v_node
         for d in ti.static(range(dim)):
             side = -1
-            if node[d] <= pad[None]:
+            if node[d] <= pad[w]:
                 side = 2 * d
-            elif node[d] >= grid_n[None][d] - 2 - pad[None]:
+            elif node[d] >= grid_n[w][d] - 2 - pad[w]:
                 side = 2 * d + 1
             if side >= 0:
                 vn = gv[d] * ti.select(side % 2 == 0, 1.0, -1.0)  # along the inward normal
-                t = wall_type[side]
+                t = wall_type[w, side]
                 if t == WALL_STICKY:
                     gv = ti.zero(gv)
                 elif t == WALL_SLIP or vn < 0:
                     gvt = gv
                     gvt[d] = 0.0
-                    mu = wall_mu[side]
+                    mu = wall_mu[w, side]
                     if mu > 0 and vn < 0:
                         gvt *= ti.max(0.0, 1.0 - mu * (-vn) / (gvt.norm() + 1e-30))
                     gv = gvt
         return gv
 
     @ti.func
-    def held_by_faces(xp, vp, dt):
+    def held_by_faces(w, xp, vp, dt):
         """The particle's velocity with the part that would carry it out through a box face removed: it
         stops at the face (or where it is, if already beyond), and nothing holds it from moving back in."""
         out = vp
@@ -154,23 +154,23 @@ def build_transfer(s, constitutive) -> SimpleNamespace:  # noqa: C901 - the tran
             if vp[d] < 0:
                 out[d] = ti.max(vp[d], ti.min(0.0, -xp[d] / dt))
             elif vp[d] > 0:
-                out[d] = ti.min(vp[d], ti.max(0.0, (upper[None][d] - xp[d]) / dt))
+                out[d] = ti.min(vp[d], ti.max(0.0, (upper[w][d] - xp[d]) / dt))
         return out
 
     # ---------------------------------------------------------------- grid
     @ti.func
-    def clear_node(node):
-        grid_v[node] = ti.zero(grid_v[node])
-        grid_m[node] = 0.0
+    def clear_node(w, node):
+        grid_v[w, node] = ti.zero(grid_v[w, node])
+        grid_m[w, node] = 0.0
 
     @ti.func
-    def update_node(node, dt):
+    def update_node(w, node, dt):
         """Momentum to velocity, gravity, walls."""
-        if grid_m[node] > 0:
-            gv = grid_v[node] / grid_m[node]
+        if grid_m[w, node] > 0:
+            gv = grid_v[w, node] / grid_m[w, node]
             if ti.static(flip):
-                grid_v0[node] = gv
-            grid_v[node] = wall_velocity(gv + dt * gravity[None], node)
+                grid_v0[w, node] = gv
+            grid_v[w, node] = wall_velocity(w, gv + dt * gravity[w], node)
 
     # ---------------------------------------------------------------- particles
     @ti.func
@@ -189,7 +189,8 @@ def build_transfer(s, constitutive) -> SimpleNamespace:  # noqa: C901 - the tran
     def p2g_particle(p, dt, dx, D_inv, atomic: ti.template()):
         """Scatter particle p's mass and momentum; returns its squared wave speed (0 where the stress pass
         ran before and took it)."""
-        base, fx, w = stencil_of(p)
+        wd = world_of(p)
+        base, fx, w = stencil_of(wd, p)
         affine = ti.Matrix.zero(float, dim, dim)
         c2 = 0.0
         if ti.static(st.stress_pass):
@@ -204,17 +205,18 @@ def build_transfer(s, constitutive) -> SimpleNamespace:  # noqa: C901 - the tran
             node = base + offset
             dmv = wt * (mv + affine @ ((offset - fx) * dx))
             if ti.static(atomic):
-                grid_v[node] += dmv
-                grid_m[node] += wt * mass[p]
+                grid_v[wd, node] += dmv
+                grid_m[wd, node] += wt * mass[p]
             else:
-                grid_v[node] = grid_v[node] + dmv
-                grid_m[node] = grid_m[node] + wt * mass[p]
+                grid_v[wd, node] = grid_v[wd, node] + dmv
+                grid_m[wd, node] = grid_m[wd, node] + wt * mass[p]
         return c2
 
     @ti.func
     def g2p_particle(p, dt, dx, D_inv):
         """Grid to particle and advection; returns (|v|^2, |C|^2) of the particle's new state."""
-        base, fx, w = stencil_of(p)
+        wd = world_of(p)
+        base, fx, w = stencil_of(wd, p)
         new_v = ti.zero(v[p])
         dv = ti.zero(v[p])
         new_C = ti.zero(C[p])
@@ -222,16 +224,16 @@ def build_transfer(s, constitutive) -> SimpleNamespace:  # noqa: C901 - the tran
             wt = 1.0
             for d in ti.static(range(dim)):
                 wt *= w[offset[d]][d]
-            g = wall_read(grid_v, base + offset)
+            g = wall_read(wd, grid_v, base + offset)
             new_v += wt * g
             new_C += (D_inv * wt) * g.outer_product((offset - fx) * dx)
             if ti.static(flip):
-                dv += wt * (g - wall_read(grid_v0, base + offset))
-        new_v = held_by_faces(x[p], new_v, dt)
+                dv += wt * (g - wall_read(wd, grid_v0, base + offset))
+        new_v = held_by_faces(wd, x[p], new_v, dt)
         x[p] += dt * new_v
         if ti.static(flip):
-            r = flip_ratio[None]
-            new_v = held_by_faces(x[p], r * (v[p] + dv) + (1.0 - r) * new_v, dt)
+            r = flip_ratio[wd]
+            new_v = held_by_faces(wd, x[p], r * (v[p] + dv) + (1.0 - r) * new_v, dt)
         v[p] = new_v
         C[p] = new_C
         return new_v.norm_sqr(), new_C.norm_sqr()

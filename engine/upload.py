@@ -1,4 +1,5 @@
-"""A simulation's initial state into its solver's fields: particles, parameter rows, grid, walls, gravity."""
+"""A simulation's initial state into its world of its solver's fields: particles, parameter rows, grid, walls,
+gravity."""
 
 import numpy as np
 
@@ -39,21 +40,15 @@ def upload(sim) -> tuple[np.ndarray, int]:
     for k, e in enumerate(sim.emitters):
         row = e.material.row()
         params[len(sim.objects) + k, :len(row)] = row
-    s.reset()
-    s.obj_param.from_numpy(params.astype(fdt))
-    s.load(xs, vs, ms, vols, objs, kinds, js, n0)
-    load_F(sim, fdt)
-    s.grid_n[None] = list(sim.grid_shape)
-    s.n_obj[None] = sim.n_objects
+    w = sim.world
+    s.reset(w)
     codes, mus = sim.walls.table(dim)
-    s.wall_type.from_numpy(np.asarray(codes, np.int32))
-    s.wall_mu.from_numpy(np.asarray(mus, fdt))
-    s.gravity[None] = sim.gravity.tolist()
-    s.origin[None] = [-dom.padding * dom.dx] * dim
-    s.upper[None] = list(dom.size)
-    s.dx[None] = dom.dx
-    s.pad[None] = dom.padding
-    s.flip_ratio[None] = sim.numerics.flip_ratio
+    ints = np.array([*sim.grid_shape, sim.n_objects, dom.padding, *codes], np.int32)
+    reals = np.array([*mus, *sim.gravity, *([-dom.padding * dom.dx] * dim), *dom.size, dom.dx,
+                      sim.numerics.flip_ratio], fdt)
+    s.configure(w, params.astype(fdt), ints, reals)
+    s.load(w, xs, vs, ms, vols, objs, kinds, js, n0)
+    load_F(sim, fdt)
     s.scatter.reorder_min[None] = REORDER_MIN  # a cached solver starts from the default (a test may lower it)
     v2 = max([float(np.max(np.sum(o.velocities**2, axis=1))) for o in sim.objects]
              + [e.speed**2 for e in sim.emitters])
@@ -67,7 +62,7 @@ def load_F(sim, fdt) -> None:
     if s.F is None or all(o.F is None for o in sim.objects):
         return
     F = s.F.to_numpy()
-    i = 0
+    i = sim.world * s.stride
     for o in sim.objects:
         if o.F is not None:
             F[i:i + o.n] = o.F
