@@ -56,7 +56,8 @@ def run_point(name: str, threads: int, warmup: float, span: float) -> dict:
     box = getattr(sim.solver, "box", None)
     share = None
     if box is not None:
-        lo, hi = box.to_numpy()
+        b = box.to_numpy()
+        lo, hi = b[0] if b.ndim == 3 else b  # (worlds, 2, dim) since the engine has worlds
         share = float(np.prod(np.maximum(hi - lo, 0)) / np.prod(sim.grid_shape))
     return dict(out, scene=name, substeps=sim.step_count - steps0, ms_per_substep=1e3 * sim.n_active / out["rate"],
                 nodes=int(np.prod(sim.grid_shape)), box_share=share)

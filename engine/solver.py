@@ -22,8 +22,8 @@ from .materials import AUX_STATES, N_PARAMS
 from .scatter import SLAB_WIDTH, Scatter, slab_budget
 from .structure import Sizes, Structure, bucket, bucketed
 from .substep import build_substep
-from .worlds import Worlds, world_stride
 from .transfer import build_transfer
+from .worlds import Worlds, world_stride
 
 __all__ = ["CHECK", "CI", "DI", "DIAG", "FRAME_BLOCK", "N_CHECK", "N_DIAG", "SLAB_WIDTH", "Sizes", "Solver",
            "Structure", "bucket", "bucketed", "get_solver", "slab_budget"]

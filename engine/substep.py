@@ -60,8 +60,7 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
         ti.loop_config(block_dim=1)
         for i in range(sel.span(nb)):
             w, b = sel.item(i, nb)
-            dt, dx = io[w, 1], dxf[w]
-            D_inv = d_inv[w]
+            dt, D_inv = io[w, 1], d_inv[w]
             lo, hi = grid_n[w], ti.zero(grid_n[w])
             c2 = 0.0
             p0 = sel.start(w)
@@ -100,17 +99,24 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
         """body(w, node, dt) for every node of every selected world's touched box, in parallel (2D and 3D
         written once)."""
         lo, hi = union[0], union[1]
-        if ti.static(dim == 2):
+        if ti.static(W == 1):  # one world: its box, without a world axis to split the loop index by
+            if ti.static(dim == 2):
+                for i, j in ti.ndrange((lo[0], hi[0]), (lo[1], hi[1])):
+                    body(0, ti.Vector([i, j]), io[0, 1])
+            else:
+                for i, j, m in ti.ndrange((lo[0], hi[0]), (lo[1], hi[1]), (lo[2], hi[2])):
+                    body(0, ti.Vector([i, j, m]), io[0, 1])
+        elif ti.static(dim == 2):
             for k, i, j in ti.ndrange(sel.n_selected[None], (lo[0], hi[0]), (lo[1], hi[1])):
                 w = sel.selected[k]
                 node = ti.Vector([i, j])
-                if ti.static(W == 1) or ((node >= box[w, 0]).all() and (node < box[w, 1]).all()):
+                if (node >= box[w, 0]).all() and (node < box[w, 1]).all():
                     body(w, node, io[w, 1])
         else:
             for k, i, j, m in ti.ndrange(sel.n_selected[None], (lo[0], hi[0]), (lo[1], hi[1]), (lo[2], hi[2])):
                 w = sel.selected[k]
                 node = ti.Vector([i, j, m])
-                if ti.static(W == 1) or ((node >= box[w, 0]).all() and (node < box[w, 1]).all()):
+                if (node >= box[w, 0]).all() and (node < box[w, 1]).all():
                     body(w, node, io[w, 1])
 
     @ti.kernel

@@ -30,8 +30,8 @@ def rebin_and_check(sim):
     sim._rebin()
     pid = s.pid.to_numpy()[:n]
     x = s.x.to_numpy()[:n]  # the pool, slot by slot
-    start = s.slab_start.to_numpy()
-    assert s.n_binned[None] == n
+    start = s.slab_start.to_numpy()[0]
+    assert s.n_binned[0] == n
     assert sorted(pid.tolist()) == list(range(n))  # the slots hold every active particle once
     assert start[0] == 0 and start[-1] == n and np.all(np.diff(start) >= 0)
     axis = int(np.argmax(np.ptp(x, axis=0)))

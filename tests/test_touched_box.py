@@ -42,8 +42,10 @@ def test_the_box_holds_every_stencil_and_little_else():
     sim = _corner_block("image")
     sim.advance(0.01)
     x = sim.particles(("x",))["x"]
-    sim.solver.substep(0.0, np.zeros(3, np.float32))  # a substep of dt 0: the box of these positions
-    lo, hi = sim.solver.box.to_numpy()
+    io = sim._io.step
+    io[0, 1] = 0.0
+    sim.solver.substep(io)  # a substep of dt 0: the box of these positions
+    lo, hi = sim.solver.box.to_numpy()[0]
     pad, dx = sim.domain.padding, sim.domain.dx
     base = np.floor(x / dx + pad - 0.5).astype(int)  # node index of each stencil's lowest node
     assert np.all(base >= lo) and np.all(base + 3 <= hi)
