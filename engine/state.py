@@ -46,7 +46,7 @@ def restore_state(sim, state: dict[str, np.ndarray]) -> None:
             whole[sim.world] = value
         else:
             lo = sim.world * s.stride
-            whole[lo:lo + s.stride] = value + (lo if name == "order" else 0)
+            whole[lo:lo + s.sz.capacity] = value + (lo if name == "order" else 0)
         f.from_numpy(whole)
     for name in STATE_SCALARS:
         setattr(sim, name, np.asarray(state[f"host.{name}"]).item())
@@ -57,9 +57,10 @@ def restore_state(sim, state: dict[str, np.ndarray]) -> None:
 
 
 def _world_part(sim, name: str, whole: np.ndarray) -> np.ndarray:
-    """The simulation's own world of a field's array (pool slots as offsets within the world)."""
+    """The simulation's own world of a field's array (its pool slots, as offsets within the world: the same
+    shapes whatever the number of worlds, so a world's state restores into a simulation alone)."""
     if name in PER_WORLD:
         return np.asarray(whole[sim.world])
     lo = sim.world * sim.solver.stride
-    part = whole[lo:lo + sim.solver.stride]
+    part = whole[lo:lo + sim.solver.sz.capacity]
     return part - lo if name == "order" else part

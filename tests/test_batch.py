@@ -8,8 +8,20 @@ particles in its own order and nothing of another world may enter them.
 import numpy as np
 import pytest
 
-from engine import (Batch, Domain, Elastic, Emitter, Numerics, ParticleSet, Simulation, SimulationDiverged,
-                    TimeStepping, Walls, Water, compiled_kernel_count)
+from engine import (
+    Batch,
+    Domain,
+    Elastic,
+    Emitter,
+    Numerics,
+    ParticleSet,
+    Simulation,
+    SimulationDiverged,
+    TimeStepping,
+    Walls,
+    Water,
+    compiled_kernel_count,
+)
 
 
 def lattice(n, lo=(0.4, 0.3), size=0.2):
@@ -137,10 +149,13 @@ def test_emitters_fill_each_world_as_alone():
 
 
 def test_a_world_state_continues_alone():
-    sims = [m(False) for m in WORLDS]
-    for _ in Batch(sims).frames(0.05, 100):
+    makes = [lambda a, E=E: block(n=34, E=E, attach=a) for E in (1e4, 3e4)]  # 1,156 particles: a pool bucket
+    sims = [m(False) for m in makes]  # of 1,224 slots in world strides of 1,280
+    batch = Batch(sims)
+    assert batch.solver.stride != batch.solver.sz.capacity
+    for _ in batch.frames(0.05, 100):
         pass
-    alone_sim = WORLDS[1](True)
+    alone_sim = makes[1](True)
     alone_sim.restore(sims[1].state())  # world 1's state, from the batch's pool, into a solver of its own
     sims[1].advance(0.08)  # the batched world stepped on by itself (the others wait)
     alone_sim.advance(0.08)
