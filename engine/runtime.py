@@ -98,3 +98,18 @@ def compiled_kernel_count() -> int:
     from taichi.lang import impl
 
     return sum(len(k.compiled_kernels) for k in impl.get_runtime().kernels)
+
+
+def device_available(arch: str = "cuda") -> bool:
+    """Whether Taichi can start on `arch` on this machine (probed in a child process: a process's runtime is
+    fixed at its first start, and Taichi falls back to the CPU with only a warning)."""
+    import subprocess
+    import sys
+
+    probe = (f"import taichi as ti; ti.init(arch=getattr(ti, {arch!r}), log_level=ti.ERROR); "
+             "from taichi.lang import impl; print(impl.current_cfg().arch.name)")
+    try:
+        out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120)
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+    return out.returncode == 0 and out.stdout.strip().splitlines()[-1:] == [arch]
