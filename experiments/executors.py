@@ -9,6 +9,11 @@ is recycled after `max_points` points or past `max_memory` bytes resident; a poi
 same worker where possible, the longest first (experiments.cost). Isolation `process`: one fresh
 `python -m experiments.worker POINT_DIR` per point. Either way `MPM_THREADS` is set so that the points
 running at once share the cores.
+
+A job may be a batch (`sweep run --batch N`, experiments.batching): a `Job` whose `members` are the point
+jobs, sent to one worker as one unit (a warm worker's line, one process, one dask task), timed out as one
+(every member not finished fails `failed (timeout)`); a worker that dies fails the members that had not
+finished and the finished ones stay done. `finished(job, done)` is called for each point job.
 """
 
 from __future__ import annotations
@@ -48,6 +53,23 @@ class Job:
     started: float = 0.0  # time.monotonic() when it started (or was submitted)
     cost: float = 0.0  # estimated work (experiments.cost): the longest start first
     group: str = ""  # compile key: jobs of one group share a warm worker's compiled kernels
+    members: list[Job] = field(default_factory=list)  # a batch: its point jobs (run together in one worker)
+
+    @property
+    def points(self) -> list[Job]:
+        """The point jobs this job runs: its members (a batch), else itself."""
+        return self.members or [self]
+
+    @property
+    def dirs(self) -> list[Path]:
+        return [j.dir for j in self.points]
+
+
+def batch_job(members: list[Job]) -> Job:
+    """One job running `members` together (a batch): the first member's directory holds the worker's log."""
+    first = members[0]
+    return Job(key=f"batch-{first.key}", dir=first.dir, label="; ".join(j.label for j in members),
+               cost=sum(j.cost for j in members), group=first.group, members=list(members))
 
 
 def cpu_count() -> int:
@@ -63,6 +85,7 @@ def threads_per_point(jobs: int, cpus: int | None = None) -> int:
 
 
 def log_tail(pdir: Path, n: int = LOG_TAIL) -> str:
+    """The end of the point's log.txt (the worker's output)."""
     try:
         with open(pdir / points.LOG, "rb") as fh:
             fh.seek(0, os.SEEK_END)
@@ -72,10 +95,11 @@ def log_tail(pdir: Path, n: int = LOG_TAIL) -> str:
         return ""
 
 
-def record_crash(pdir: Path, message: str, wall_time: float) -> dict:
+def record_crash(pdir: Path, message: str, wall_time: float, log: Path | None = None) -> dict:
     """The worker process ended without writing DONE: record the point as failed (a full or failing disk
-    stops the sweep instead, with the point left unfinished for the rerun)."""
-    tail = log_tail(pdir)
+    stops the sweep instead, with the point left unfinished for the rerun). `log`: the point directory whose
+    log.txt holds the worker's output (a batch's first point), default `pdir`."""
+    tail = log_tail(log or pdir)
     if disk_fault(tail) or shutil.disk_usage(pdir).free < LOW_SPACE:
         raise StorageError(f"the disk failed while point {pdir.name} ran ({tail.strip().splitlines()[-1][-200:]})")
     try:
@@ -92,8 +116,18 @@ def record_crash(pdir: Path, message: str, wall_time: float) -> dict:
     return done
 
 
-def timeout_message(seconds: float) -> str:
-    return f"failed (timeout): the point ran longer than --timeout {seconds:g} s; its worker was killed"
+def timeout_message(seconds: float, batch: bool = False) -> str:
+    what = "the batch it ran in" if batch else "the point"
+    return f"failed (timeout): {what} ran longer than --timeout {seconds:g} s; its worker was killed"
+
+
+def finish_points(job: Job, message: str, finished: Finished) -> None:
+    """The job's worker is done with it (answered, died or was killed): each point job is finished with its
+    DONE record, or, without one, recorded failed with `message` (experiments.executors.record_crash)."""
+    for point in job.points:
+        done = points.read_done(point.dir) or record_crash(point.dir, message, time.monotonic() - job.started,
+                                                           log=job.dir)
+        finished(point, done)
 
 
 def next_job(pending: list[Job], group: str | None) -> Job:
@@ -176,10 +210,8 @@ class LocalExecutor:
                 w.close()
                 pending.insert(0, job)
                 return None
-            done = points.read_done(job.dir) or record_crash(
-                job.dir, f"worker answered {msg.get('status')!r} without recording a result",
-                time.monotonic() - job.started)
-            finished(job, done)
+            finish_points(job, f"worker answered {msg.get('status', msg.get('statuses'))!r} without recording a "
+                          "result", finished)
             if w.worn(self.max_points, self.max_memory):
                 w.close()
                 return None
@@ -187,14 +219,11 @@ class LocalExecutor:
         rc = w.returncode
         if rc is not None:
             w.kill()
-            done = points.read_done(job.dir) or record_crash(job.dir, exit_message(rc), time.monotonic() - job.started)
-            finished(job, done)
+            finish_points(job, exit_message(rc), finished)
             return None
         if self._timed_out(job):
             w.kill()
-            done = points.read_done(job.dir) or record_crash(job.dir, timeout_message(self.timeout),
-                                                             time.monotonic() - job.started)
-            finished(job, done)
+            finish_points(job, timeout_message(self.timeout, bool(job.members)), finished)
             return None
         return w
 
@@ -208,7 +237,7 @@ class LocalExecutor:
                     job = queue.pop(0)
                     log = open(job.dir / points.LOG, "ab")
                     job.started = time.monotonic()
-                    proc = subprocess.Popen(point_command(job.dir), stdout=log, stderr=subprocess.STDOUT,
+                    proc = subprocess.Popen(point_command(*job.dirs), stdout=log, stderr=subprocess.STDOUT,
                                             stdin=subprocess.DEVNULL, env=env)
                     running[job.key] = (job, proc, log)
                     started(job)
@@ -217,15 +246,14 @@ class LocalExecutor:
                     if rc is None and self._timed_out(job):
                         proc.kill()
                         proc.wait()
-                        message = timeout_message(self.timeout)
+                        message = timeout_message(self.timeout, bool(job.members))
                     elif rc is None:
                         continue
                     else:
                         message = exit_message(rc)
                     log.close()
                     del running[key]
-                    done = points.read_done(job.dir) or record_crash(job.dir, message, time.monotonic() - job.started)
-                    finished(job, done)
+                    finish_points(job, message, finished)
                 if running:
                     time.sleep(self.poll)
         finally:
@@ -257,14 +285,15 @@ def _dask_threads(threads: int | None) -> int:
     return threads_per_point(per_worker)
 
 
-def _run_on_warm(pdir: Path, threads: int, max_points: int, max_memory: int) -> tuple[dict | None, str]:
-    """Run the point in this Dask worker's warm engine process; (DONE record or None, why not)."""
+def _run_on_warm(job: Job, threads: int, max_points: int, max_memory: int) -> str:
+    """Run the job (a point or a batch) in this Dask worker's warm engine process; why it did not record
+    its points if it did not."""
     with _WARM_LOCK:
         for _ in range(2):  # a second try when the worker asked for a fresh runtime
             w = _WARM.get(threads)
             if w is None or w.returncode is not None:
-                w = _WARM[threads] = WarmWorker(threads, pdir / points.LOG, own_thread=True)
-            w.send(Job(key=pdir.name, dir=pdir, label=pdir.name))
+                w = _WARM[threads] = WarmWorker(threads, job.dir / points.LOG, own_thread=True)
+            w.send(job)
             msg = None
             while msg is None and w.returncode is None:
                 msg = w.reply(timeout=0.5)
@@ -273,42 +302,60 @@ def _run_on_warm(pdir: Path, threads: int, max_points: int, max_memory: int) -> 
                 rc = w.returncode
                 w.kill()
                 del _WARM[threads]
-                return points.read_done(pdir), exit_message(rc)
+                return exit_message(rc)
             if msg.get("respawn") or w.worn(max_points, max_memory):
                 w.close()
                 del _WARM[threads]
             if not msg.get("respawn"):
-                return points.read_done(pdir), f"worker answered {msg.get('status')!r} without recording a result"
-    return None, "no worker could take the point"
+                return f"worker answered {msg.get('status', msg.get('statuses'))!r} without recording a result"
+    return "no worker could take the point"
+
+
+def _task_job(point_dirs: list[str]) -> Job:
+    jobs = [Job(key=Path(d).name, dir=Path(d), label=Path(d).name) for d in point_dirs]
+    return jobs[0] if len(jobs) == 1 else batch_job(jobs)
+
+
+def _wait_for_holder(pdir: Path) -> dict | None:
+    """Another process holds the point (its lock file is there): wait for it to let go, then its DONE."""
+    if points.read_done(pdir) is None and os.path.exists(pdir / points.LOCK):
+        with open(pdir / points.LOCK, "a+") as fh:
+            fcntl.flock(fh, fcntl.LOCK_EX)
+    return points.read_done(pdir)
+
+
+def run_batch_task(point_dirs: list[str], threads: int | None = None, isolation: str = "warm",
+                   max_points: int = DEFAULT_MAX_POINTS, max_memory: int = DEFAULT_MAX_MEMORY) -> list[dict]:
+    """A dask task: run these points (one, or a batch run together) on this worker, in its warm engine
+    process or a fresh subprocess with isolation "process"; their DONE records.
+
+    Raises if a point ended without DONE, so that dask's `retries` runs the task again (the worker cleans
+    what the failed attempt left and redoes the points that were not finished; finished ones are kept).
+    """
+    job = _task_job(point_dirs)
+    todo = [j for j in job.points if points.read_done(j.dir) is None]
+    why = "no result recorded"
+    if todo:
+        job = todo[0] if len(todo) == 1 else batch_job(todo)
+        threads = _dask_threads(threads)
+        if isolation == "warm":
+            why = _run_on_warm(job, threads, max_points, max_memory)
+        else:
+            with open(job.dir / points.LOG, "ab") as log:
+                rc = subprocess.call(point_command(*job.dirs), stdout=log, stderr=subprocess.STDOUT,
+                                     stdin=subprocess.DEVNULL, env=worker_env(threads, parent=os.getpid()))
+            why = exit_message(rc)
+    dones = [_wait_for_holder(Path(d)) for d in point_dirs]
+    missing = [Path(d).name for d, done in zip(point_dirs, dones, strict=True) if done is None]
+    if missing:
+        raise RuntimeError(f"{', '.join(missing)}: {why}")
+    return dones
 
 
 def run_point_task(point_dir: str, threads: int | None = None, isolation: str = "warm",
                    max_points: int = DEFAULT_MAX_POINTS, max_memory: int = DEFAULT_MAX_MEMORY) -> dict:
-    """A dask task: run the point on this worker (in its warm engine process, or a fresh subprocess with
-    isolation "process") and return its DONE record.
-
-    Raises if the point ended without DONE, so that dask's `retries` runs it again (the worker cleans what
-    the failed attempt left and redoes the point).
-    """
-    pdir = Path(point_dir)
-    done = points.read_done(pdir)
-    if done is not None:
-        return done
-    threads = _dask_threads(threads)
-    if isolation == "warm":
-        done, why = _run_on_warm(pdir, threads, max_points, max_memory)
-    else:
-        with open(pdir / points.LOG, "ab") as log:
-            rc = subprocess.call(point_command(pdir), stdout=log, stderr=subprocess.STDOUT,
-                                 stdin=subprocess.DEVNULL, env=worker_env(threads, parent=os.getpid()))
-        done, why = points.read_done(pdir), exit_message(rc)
-    if done is None and os.path.exists(pdir / points.LOCK):  # another process holds the point: wait for it
-        with open(pdir / points.LOCK, "a+") as fh:
-            fcntl.flock(fh, fcntl.LOCK_EX)
-        done = points.read_done(pdir)
-    if done is None:
-        raise RuntimeError(f"{pdir.name}: {why}")
-    return done
+    """A dask task running one point: `run_batch_task` of that point alone; its DONE record."""
+    return run_batch_task([point_dir], threads, isolation, max_points, max_memory)[0]
 
 
 class DaskExecutor:
@@ -342,10 +389,10 @@ class DaskExecutor:
         tag = uuid.uuid4().hex[:8]
         try:
             futures, jobs_by_key = [], {}
-            for k, job in enumerate(longest_first(jobs)):
+            for k, job in enumerate(longest_first(jobs)):  # a task per point, or per batch
                 job.started = time.monotonic()
-                fut = client.submit(run_point_task, str(job.dir.resolve()), self.threads, self.isolation,
-                                    self.max_points, self.max_memory, key=f"point-{job.key}-{tag}",
+                fut = client.submit(run_batch_task, [str(d.resolve()) for d in job.dirs], self.threads,
+                                    self.isolation, self.max_points, self.max_memory, key=f"point-{job.key}-{tag}",
                                     retries=self.retries, pure=False, priority=-k)
                 futures.append(fut)
                 jobs_by_key[fut.key] = job
@@ -353,12 +400,13 @@ class DaskExecutor:
             for fut in as_completed(futures):
                 job = jobs_by_key[fut.key]
                 try:
-                    done = fut.result()
+                    dones = fut.result()
                 except Exception as err:
-                    done = points.read_done(job.dir) or record_crash(
-                        job.dir, f"dask task failed after {self.retries} retries: {type(err).__name__}: {err}",
-                        time.monotonic() - job.started)
-                finished(job, done)
+                    finish_points(job, f"dask task failed after {self.retries} retries: {type(err).__name__}: {err}",
+                                  finished)
+                    continue
+                for point, done in zip(job.points, dones, strict=True):
+                    finished(point, done)
         finally:
             client.close()
             if cluster is not None:

@@ -20,11 +20,12 @@ from rich.console import Console
 from rich.markup import escape
 
 from . import points
+from .batching import AUTO, AUTO_MAX, AUTO_PARTICLES, Unit, batch_group, parse_batch, plan_batches
 from .code_digest import code_digest
 from .config import Plan, select
 from .cost import compile_key, estimate
 from .errors import ConfigError
-from .executors import Job, cpu_count, make_executor
+from .executors import Job, batch_job, cpu_count, make_executor
 from .progress import SweepClock, SweepProgress, final_table, make_console
 from .provenance import now
 from .status import RETRIED
@@ -78,6 +79,22 @@ def point_config(plan: Plan, p: Any, threads: int | None, arch: str = "cpu") -> 
             "arch": arch, "threads": threads, "checkpoint": plan.experiment.checkpoint.model_dump()}
 
 
+def _batch_jobs(todo: list[Job], batches: list[list[str]]) -> list[Job]:
+    """The jobs to run: a point job for a batch of one, else a batch job of its points (experiments.executors)."""
+    by_key = {j.key: j for j in todo}
+    return [by_key[b[0]] if len(b) == 1 else batch_job([by_key[k] for k in b]) for b in batches]
+
+
+def _batch_words(batch: int | str, batches: list[list[str]]) -> str:
+    """The batch size chosen, for the line `sweep run` starts with."""
+    if batch == 1:
+        return "batch size 1 (no batches)"
+    largest = max((len(b) for b in batches), default=0)
+    rule = (f"; --batch auto: ~{AUTO_PARTICLES:,} particles a batch, at most {AUTO_MAX}, every job slot a batch"
+            if batch == AUTO else "")
+    return f"batch size {largest} ({len(batches)} batch(es) of up to {largest} points{rule})"
+
+
 def default_jobs(n_points: int, cpus: int | None = None) -> int:
     """Points run at once by default: one per core (at most one per point). Measured on 2 cores: two points
     with one Taichi thread each finish a sweep faster than one point at a time on two threads (the
@@ -89,12 +106,15 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int | None = None, ex
               address: str | None = None, only: Mapping[str, Any] | None = None, retry_failed: bool = False,
               console: Console | None = None, threads: int | None = None, isolation: str = "warm",
               timeout: float | None = None, max_points: int = DEFAULT_MAX_POINTS,
-              max_memory: int = DEFAULT_MAX_MEMORY, plot: bool = True, keep_stale: bool = False) -> int:
+              max_memory: int = DEFAULT_MAX_MEMORY, plot: bool = True, keep_stale: bool = False,
+              batch: int | str = 1) -> int:
     """Run the plan's unfinished points into `out`; 0 if every selected point ended ok (or diverged as
-    expected), else 1. `jobs` (default: one per core, at most one per point) points run at once with
-    `threads` Taichi threads each (default: cores // jobs); see experiments.executors for the rest. Points
-    finished by other code (stale) are run again unless `keep_stale`."""
+    expected), else 1. `jobs` (default: one per core, at most one per point or batch) points run at once
+    with `threads` Taichi threads each (default: cores // jobs); `batch` (an int, or "auto": see
+    experiments.batching) points of one structure run together as one batch; see experiments.executors
+    for the rest. Points finished by other code (stale) are run again unless `keep_stale`."""
     console = console or make_console()
+    batch = parse_batch(batch)
     for name, value in (("--jobs", jobs), ("--threads", threads), ("--max-points", max_points)):
         if value is not None and value < 1:
             raise ConfigError(f"must be >= 1, got {value}", where=name)
@@ -115,7 +135,11 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int | None = None, ex
             todo_points = [p for p in selected if p.key in rerun]
         skipped = len(selected) - len(todo_points)
         chosen = "" if jobs else " (default: one per core)"
-        jobs = jobs or default_jobs(len(todo_points))
+        estimates = {p.key: estimate(p.scene) for p in todo_points}
+        units = [Unit(p.key, estimates[p.key].work, estimates[p.key].particles,
+                      batch_group(p.scene, estimates[p.key].particles)) for p in todo_points]
+        batches = plan_batches(units, batch, slots=jobs or default_jobs(len(todo_points)))
+        jobs = jobs or default_jobs(len(batches))
         ex = make_executor(executor, jobs, address, threads=threads, isolation=isolation, timeout=timeout,
                            max_points=max_points, max_memory=max_memory)
         todo = []
@@ -126,13 +150,14 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int | None = None, ex
                 console.print(f"[red]damaged[/] point {p.key} ({escape(p.label)}): {escape(problem)}; redoing it",
                               highlight=False, soft_wrap=True)
             points.prepare(pdir, point_config(plan, p, ex.threads))
-            est = estimate(p.scene)
-            todo.append(Job(key=p.key, dir=pdir, label=p.label, values=p.values, cost=est.work,
+            todo.append(Job(key=p.key, dir=pdir, label=p.label, values=p.values, cost=estimates[p.key].work,
                             group=compile_key(p.scene)))
+        units_to_run = _batch_jobs(todo, batches)
         n_threads = f"{ex.threads} Taichi thread(s) each" if ex.threads else "threads set per worker"
         console.print(f"[bold]{plan.name}[/]: {len(plan.points)} points, {len(selected)} selected, "
                       f"{skipped} already done, {len(todo)} to run on {ex.name} ({jobs} at once{chosen}, "
-                      f"{n_threads}, {isolation} workers) -> {out}", highlight=False, soft_wrap=True)
+                      f"{n_threads}, {isolation} workers, {_batch_words(batch, batches)}) -> {out}",
+                      highlight=False, soft_wrap=True)
         for w in plan.warnings:
             console.print(f"[yellow]scene warning:[/] {escape(w)}", highlight=False)
         expected = {p.key: p.expected for p in plan.points}
@@ -144,7 +169,7 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int | None = None, ex
                     clock.add(done)
                     prog.finished(job, done, final_status(done, expected[job.key]), expected[job.key])
 
-                ex.run(todo, prog.started, finished)
+                ex.run(units_to_run, prog.started, finished)
         write_summary(out, meta)
         df = table(out, load_meta(out))
         keys = {p.key for p in selected}

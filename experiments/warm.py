@@ -2,8 +2,9 @@
 one long-lived `python -m experiments.worker --serve` (see experiments.worker for the protocol).
 
     w = WarmWorker(threads=1, log=job.dir / "log.txt")
-    w.send(job)
+    w.send(job)                     # a point, or a batch (job.members: its points, one JSON line)
     reply = w.reply(timeout=0.2)    # {"dir", "status", "rss"} when the point finished, else None
+                                    # (a batch: {"dirs", "statuses", "rss"} once all its points ended)
     w.returncode                    # not None once the process is gone (then the held job failed)
 """
 
@@ -47,9 +48,9 @@ def exit_message(rc: int) -> str:
     return f"worker process exited with code {rc} without recording a result"
 
 
-def point_command(pdir: str | os.PathLike) -> list[str]:
-    """One fresh process for one point (`--isolation process`)."""
-    return [sys.executable, "-m", "experiments.worker", str(pdir)]
+def point_command(*pdirs: str | os.PathLike) -> list[str]:
+    """One fresh process for one point, or for one batch of points (`--isolation process`)."""
+    return [sys.executable, "-m", "experiments.worker", *map(str, pdirs)]
 
 
 class WarmWorker:
@@ -103,7 +104,11 @@ class WarmWorker:
     def send(self, job: Any) -> None:
         self.job = job
         job.started = time.monotonic()
-        self.proc.stdin.write(f"{Path(job.dir).resolve()}\n".encode())
+        if getattr(job, "members", None):  # a batch: its point directories as one JSON line
+            line = json.dumps([str(Path(m.dir).resolve()) for m in job.members])
+        else:
+            line = str(Path(job.dir).resolve())
+        self.proc.stdin.write(f"{line}\n".encode())
         self.proc.stdin.flush()
 
     def reply(self, timeout: float = 0.0) -> dict | None:
@@ -122,7 +127,7 @@ class WarmWorker:
         line, self._buf = self._buf.split(b"\n", 1)
         msg = json.loads(line)
         self.job = None
-        self.points += 1
+        self.points += len(msg.get("dirs") or [None])
         self.rss = int(msg.get("rss") or 0)
         return msg
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from ..batching import parse_batch
 from ..errors import ConfigError
 from ..executors import ISOLATIONS
 from ..overrides import parse_sets
@@ -21,6 +22,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--isolation", choices=ISOLATIONS, default="warm",
                    help="warm: long-lived workers run point after point with Taichi kept warm (default); "
                         "process: one fresh process per point")
+    p.add_argument("--batch", default="1", metavar="N|auto",
+                   help="run up to N points of one compiled structure together as one batch (default 1: none); "
+                        "auto: a size for the device (CPU: ~50k particles a batch, at most 16)")
     p.add_argument("--timeout", type=float, default=None, metavar="S",
                    help="kill a point running longer than S seconds and record it failed (timeout)")
     p.add_argument("--max-points", type=int, default=DEFAULT_MAX_POINTS, metavar="N",
@@ -59,6 +63,7 @@ def main(args: argparse.Namespace) -> int:
     for name, value in (("--timeout", args.timeout), ("--max-memory", args.max_memory)):
         if value is not None and not value > 0:
             raise ConfigError(f"must be > 0, got {value}", where=name)
+    batch = parse_batch(args.batch)
     only = {k: v for k, v in parse_sets([s for s in args.only]).items()} if args.only else {}
     plan = load_plan(args.config, profile=args.profile, sets=parse_sets(args.sets), force=args.force)
     out = args.out or plan.default_out()
@@ -67,4 +72,4 @@ def main(args: argparse.Namespace) -> int:
                      address=args.address, only=only, retry_failed=args.retry_failed, threads=args.threads,
                      isolation=args.isolation, timeout=args.timeout, max_points=args.max_points,
                      max_memory=int(args.max_memory * 2**20), plot=not args.no_plot,
-                     keep_stale=args.keep_stale)
+                     keep_stale=args.keep_stale, batch=batch)
