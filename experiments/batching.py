@@ -12,8 +12,10 @@ The worker splits a batch again by the engine's exact `Simulation.batch_key`, so
 put in the wrong batch only runs in a smaller one.
 
 `--batch auto` on the CPU: enough worlds that a batch holds about `AUTO_PARTICLES` particles (by the
-estimate of experiments.cost), at most `AUTO_MAX`, and no more than the points of the group divided over
-the job slots (rounded up), so that every slot gets a batch (docs/sweeps.md says why).
+estimate of experiments.cost), at most `AUTO_MAX`, and no more estimated work than the larger of one
+point's and the sweep's share of one job slot (total / slots, `AUTO_SLACK` over), so that the slots finish
+together: on the CPU the worlds of a
+batch share its cores, so a batch costs about the sum of its worlds (docs/sweeps.md says why).
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from .errors import ConfigError
 AUTO = "auto"
 AUTO_PARTICLES = 50_000  # particles a batch aims at with --batch auto (CPU)
 AUTO_MAX = 16  # worlds a batch holds at most with --batch auto
+AUTO_SLACK = 1.1  # a batch's work may pass a slot's share by this factor
 BUCKETS_PER_OCTAVE = 4  # particle-count buckets of the cheap key (the engine buckets sizes on 2^(1/4) too)
 
 
@@ -64,11 +67,10 @@ class Unit:
     group: str
 
 
-def auto_size(particles: float, points: int, slots: int) -> int:
-    """`--batch auto`'s batch size for a group of `points` points of about `particles` particles each."""
-    by_particles = max(1, math.floor(AUTO_PARTICLES / max(particles, 1.0)))
-    per_slot = max(1, math.ceil(points / max(1, slots)))
-    return max(1, min(AUTO_MAX, by_particles, per_slot))
+def auto_size(particles: float) -> int:
+    """`--batch auto`'s most points a batch of points of about `particles` particles each (before its cap
+    on work)."""
+    return max(1, min(AUTO_MAX, math.floor(AUTO_PARTICLES / max(particles, 1.0))))
 
 
 def plan_batches(units: Sequence[Unit], size: int | str, slots: int) -> list[list[str]]:
@@ -79,9 +81,23 @@ def plan_batches(units: Sequence[Unit], size: int | str, slots: int) -> list[lis
     groups: dict[str, list[Unit]] = {}
     for u in sorted(units, key=lambda u: -u.cost):
         groups.setdefault(u.group, []).append(u)
+    work_cap = math.inf
+    if size == AUTO and units:
+        work_cap = AUTO_SLACK * max(max(u.cost for u in units), sum(u.cost for u in units) / max(1, slots))
     batches: list[list[Unit]] = []
     for members in groups.values():
-        n = auto_size(max(u.particles for u in members), len(members), slots) if size == AUTO else int(size)
-        batches += [members[i:i + n] for i in range(0, len(members), n)]
+        n = auto_size(max(u.particles for u in members)) if size == AUTO else int(size)
+        batches += _chunks(members, n, work_cap)
     batches.sort(key=lambda b: -sum(u.cost for u in b))
     return [[u.key for u in b] for b in batches]
+
+
+def _chunks(members: list[Unit], n: int, work_cap: float) -> list[list[Unit]]:
+    """`members` in order, cut into runs of at most `n` points and `work_cap` summed cost (at least one point)."""
+    out: list[list[Unit]] = []
+    for u in members:
+        if out and len(out[-1]) < n and sum(v.cost for v in out[-1]) + u.cost <= work_cap:
+            out[-1].append(u)
+        else:
+            out.append([u])
+    return out

@@ -217,12 +217,18 @@ def test_batches_group_one_structure_longest_first():
 
 
 def test_auto_batch_size_rule():
-    assert auto_size(particles=1_000, points=1000, slots=2) == AUTO_MAX  # 50 worlds of 1k: capped
-    assert auto_size(particles=6_400, points=1000, slots=2) == 7  # 7 x 6,400 = 44,800 particles
-    assert auto_size(particles=60_000, points=1000, slots=2) == 1  # one world already fills a batch
-    assert auto_size(particles=1_000, points=17, slots=2) == 9  # 17 points on 2 slots: 9 + 8
+    assert auto_size(particles=1_000) == AUTO_MAX  # 50 worlds of 1k: capped
+    assert auto_size(particles=6_400) == 7  # 7 x 6,400 = 44,800 particles
+    assert auto_size(particles=60_000) == 1  # one world already fills a batch
     units = [Unit(str(k), 1.0, 1_000, "x") for k in range(17)]
-    assert [len(b) for b in plan_batches(units, AUTO, slots=2)] == [9, 8]
+    assert [len(b) for b in plan_batches(units, AUTO, slots=2)] == [9, 8]  # 17 equal points on 2 slots
+    assert [len(b) for b in plan_batches(units, AUTO, slots=1)] == [16, 1]  # one slot: the cap of 16
+    units = [Unit(str(k), 1.0, 10_000, "x") for k in range(17)]
+    assert [len(b) for b in plan_batches(units, AUTO, slots=1)] == [5, 5, 5, 2]  # 5 x 10k particles
+    # one point costs as much as the rest together: it runs alone, the others share a batch (2 slots even)
+    units = [Unit("big", 10.0, 1_000, "x"), *(Unit(str(k), 2.0, 1_000, "x") for k in range(5))]
+    assert plan_batches(units, AUTO, slots=2) == [["big"], ["0", "1", "2", "3", "4"]]
+    assert plan_batches(units, 3, slots=2) == [["big", "0", "1"], ["2", "3", "4"]]  # N given: N a batch
 
 
 def test_a_failing_metric_fails_its_point_only(tmp_path):
