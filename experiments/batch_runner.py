@@ -90,40 +90,43 @@ def run_batch(members: Sequence[BatchMember], *, threads: int | None = None, arc
 
 def _step_group(idx: list[int], members: Sequence[BatchMember], runs: list[RunRecording],
                 end: Callable[[int], None]) -> None:
-    """Step the members `idx` (one batch_key) as one engine.Batch, each world's frames into its run."""
+    """Step the members `idx` (one batch_key) as one engine.Batch, each world's frames into its run. An
+    error of `end` (the point's files) is the worker's and goes up; one of the batch fails its worlds."""
     from engine import Batch, SimulationDiverged
 
     group_runs = [runs[i] for i in idx]
     sims = [members[i].sim for i in idx]
-    try:
-        batch = Batch(sims)
-        events = batch.frames([float(r.spec.duration) for r in group_runs], [float(r.spec.fps) for r in group_runs],
-                              sync_every=[r.rec.every for r in group_runs])
-        for w, event in events:
-            run = group_runs[w]
-            if run.ended:  # failed while storing an earlier frame: the rest of its world is dropped
-                continue
-            try:
-                if isinstance(event, SimulationDiverged):
-                    run.diverged(event)
-                else:
-                    if run.writer is None:  # its world's fields exist from its first frame on
-                        run.open(sims[w])
-                    run.add(event, sims[w])
-                    if run.is_last(event):
-                        run.ok()
-            except Exception as err:
-                run.failed(err)  # re-raises a disk fault
-            if run.ended:
-                end(idx[w])
-    except Exception as err:  # the batch itself failed: every world it had not finished
-        if disk_fault(err):
-            raise
-        for w, run in enumerate(group_runs):
-            if not run.ended:
-                run.failed(err)
-                end(idx[w])
-        return
+    events = Batch(sims).frames([float(r.spec.duration) for r in group_runs], [float(r.spec.fps) for r in group_runs],
+                                sync_every=[r.rec.every for r in group_runs])
+    while True:
+        try:
+            w, event = next(events)
+        except StopIteration:
+            break
+        except Exception as err:  # the batch itself failed: every world it had not finished
+            if disk_fault(err):
+                raise
+            for w, run in enumerate(group_runs):
+                if not run.ended:
+                    run.failed(err)
+                    end(idx[w])
+            return
+        run = group_runs[w]
+        if run.ended:  # failed while storing an earlier frame: the rest of its world is dropped
+            continue
+        try:
+            if isinstance(event, SimulationDiverged):
+                run.diverged(event)
+            else:
+                if run.writer is None:  # its world's fields exist from its first frame on
+                    run.open(sims[w])
+                run.add(event, sims[w])
+                if run.is_last(event):
+                    run.ok()
+        except Exception as err:
+            run.failed(err)  # re-raises a disk fault
+        if run.ended:
+            end(idx[w])
     for w, run in enumerate(group_runs):  # a world the batch never finished (it should not happen)
         if not run.ended:
             _fail(run, RuntimeError(f"the batch ended before world {w} reached its last frame"))
@@ -135,4 +138,3 @@ def _fail(run: RunRecording, err: Exception) -> None:
         raise err
     except Exception as raised:  # so that the traceback is the error's own
         run.failed(raised)
-
