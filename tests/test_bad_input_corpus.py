@@ -155,6 +155,8 @@ CASES = [
      "scene.objects.block.material.E", "scene.yaml"),
     ("cli-set-scene-nan", _exp(), ["--set", "scene.gravity=[0, .nan]"], "gravity[1]", "exp.yaml"),
     ("cli-jobs-0", _exp(), ["--jobs", "0"], "--jobs", None),
+    ("cli-batch-0", _exp(), ["--batch", "0"], "--batch", None),
+    ("cli-batch-word", _exp(), ["--batch", "many"], "--batch", None),
     ("cli-only-alias", _exp(), ["--only", "Q=1"], "--only Q", None),
     ("cli-only-value", _exp(), ["--only", "E=5"], "--only E", None),
     ("cli-address-local", _exp(), ["--address", "tcp://x:1", "--executor", "local"], "--address", None),
