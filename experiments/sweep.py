@@ -90,8 +90,8 @@ def _batch_words(batch: int | str, batches: list[list[str]]) -> str:
     if batch == 1:
         return "batch size 1 (no batches)"
     largest = max((len(b) for b in batches), default=0)
-    rule = (f"; --batch auto: ~{AUTO_PARTICLES:,} particles a batch, at most {AUTO_MAX}, at most a job slot's share of the work"
-            if batch == AUTO else "")
+    rule = (f"; --batch auto: ~{AUTO_PARTICLES:,} particles a batch, at most {AUTO_MAX}, at most a job slot's "
+            "share of the work" if batch == AUTO else "")
     return f"batch size {largest} ({len(batches)} batch(es) of up to {largest} points{rule})"
 
 
