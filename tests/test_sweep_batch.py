@@ -242,7 +242,7 @@ def test_a_failing_metric_fails_its_point_only(tmp_path):
     members = [BatchMember(load_scene(copy.deepcopy(s)), tmp_path / name, record={"fields": [], "every": 1},
                            metrics=metric) for name, s in (("block", SCENE), ("ball", other))]
     ended = []
-    outcomes = run_batch(members, threads=1, on_end=lambda i, o: ended.append((i, o.status)))
+    outcomes = run_batch(members, on_end=lambda i, o: ended.append((i, o.status)))  # threads: as this process has them
     assert [o.status for o in outcomes] == ["ok", "failed"]
     assert sorted(ended) == [(0, "ok"), (1, "failed")]
     assert outcomes[1].message.startswith("metrics:") and "block" in outcomes[1].message
