@@ -1,7 +1,8 @@
 """Batched sweeps (`sweep run --batch N`): each point of a batch is stored as it would be alone (statuses,
 metrics and run.nc bit for bit), a world that diverges is recorded and the others go on, a SIGKILLed batch
 worker fails only the points it had not finished and a rerun completes them from frame 0, --timeout applies
-to the batch, and bad --batch values are one clear message."""
+to the batch, bad --batch values are one clear message, and worlds handed out frame by frame (the batched
+solver's order) store the same files as world after world (engine.Batch's order for now)."""
 
 from __future__ import annotations
 
@@ -248,3 +249,59 @@ def test_a_failing_metric_fails_its_point_only(tmp_path):
     assert outcomes[1].message.startswith("metrics:") and "block" in outcomes[1].message
     assert outcomes[0].metrics["final_com.y"] < 0.3  # the block fell
     assert outcomes[1].run_path.is_file() and outcomes[1].frames == outcomes[0].frames == 3
+
+
+class InterleavedBatch:
+    """A stand-in for the batched solver's order: frame k of every world before frame k + 1, each world
+    on a solver of its own (engine.Batch for now steps one world after the other on a shared one)."""
+
+    def __init__(self, sims):
+        self.sims = list(sims)
+
+    def frames(self, duration, fps, *, sync_every):
+        from engine import SimulationDiverged
+        from engine.solver import Solver, bucketed, get_solver
+
+        streams = {}
+        for i, sim in enumerate(self.sims):  # the first on the process's cached solver, the others on new ones
+            solver = get_solver(sim.structure, sim.sizes) if i == 0 else Solver(sim.structure, bucketed(sim.sizes))
+            sim.attach(solver, 0)
+            streams[i] = sim.frames(duration[i], fps[i], sync_every=sync_every[i])
+        while streams:
+            for i in list(streams):
+                try:
+                    yield i, next(streams[i])
+                except StopIteration:
+                    del streams[i]
+                except SimulationDiverged as err:
+                    yield i, err
+                    del streams[i]
+
+
+def test_worlds_handed_out_frame_by_frame_store_what_each_run_stores_alone(tmp_path, monkeypatch):
+    """In this process: three worlds (the middle one diverges, the last runs twice as long) interleaved
+    frame by frame give, point by point, the files of run_scene alone."""
+    import engine
+    from experiments.batch_runner import BatchMember, run_batch
+    from experiments.runner import run_scene
+    from experiments.scene import load_scene
+
+    record = {"fields": ["position", "velocity"], "every": 2}
+    metrics = [{"name": "max_speed"}, {"name": "energy_drift"}]
+    sets = [{"objects.block.material.E": 1.0e3}, {"objects.block.material.E": 1.0e7},
+            {"objects.block.material.E": 2.0e3, "time.duration": 0.2}]
+    specs = [load_scene(copy.deepcopy(SCENE), sets=s) for s in sets]
+    alone = [run_scene(s, tmp_path / f"alone{k}", record=record, metrics=metrics, checkpoint_every=None)
+             for k, s in enumerate(specs)]
+    monkeypatch.setattr(engine, "Batch", InterleavedBatch)
+    order = []
+    members = [BatchMember(s, tmp_path / f"batch{k}", record=record, metrics=metrics) for k, s in enumerate(specs)]
+    batched = run_batch(members, on_end=lambda i, o: order.append(i))
+    assert [o.status for o in batched] == [o.status for o in alone] == ["ok", "diverged", "ok"]
+    assert order == [1, 0, 2]  # each point ended (and could be written) when its world did
+    for a, b in zip(alone, batched, strict=True):
+        assert (b.metrics, b.divergence, b.substeps, b.frames) == (a.metrics, a.divergence, a.substeps, a.frames)
+        with xr.open_dataset(a.run_path, engine="h5netcdf") as da, xr.open_dataset(b.run_path, engine="h5netcdf") as db:
+            assert set(da.variables) == set(db.variables) and da.attrs["status"] == db.attrs["status"]
+            for k in da.variables:
+                assert np.array_equal(da[k].values, db[k].values, equal_nan=da[k].dtype.kind == "f"), k
