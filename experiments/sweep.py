@@ -89,6 +89,8 @@ def _batch_words(batch: int | str, batches: list[list[str]]) -> str:
     """The batch size chosen, for the line `sweep run` starts with."""
     if batch == 1:
         return "batch size 1 (no batches)"
+    if not batches:
+        return f"--batch {batch}"
     largest = max((len(b) for b in batches), default=0)
     rule = (f"; --batch auto: ~{AUTO_PARTICLES:,} particles a batch, at most {AUTO_MAX}, at most a job slot's "
             "share of the work" if batch == AUTO else "")
