@@ -70,7 +70,8 @@ def run_batch(members: Sequence[BatchMember], *, threads: int | None = None, arc
         try:
             built = []
             for i, (m, run) in enumerate(zip(members, runs, strict=True)):
-                checkpoint.remove(run.saver.path)  # a batched run starts from frame 0: an older checkpoint is moot
+                checkpoint.remove(run.saver.path)  # a batched run starts from frame 0: what an earlier
+                run.run_path.unlink(missing_ok=True)  # attempt kept to continue from is moot
                 try:
                     m.sim = m.spec.build(arch=arch, threads=threads, attach=False)
                     built.append(i)
