@@ -54,6 +54,7 @@ class Job:
     cost: float = 0.0  # estimated work (experiments.cost): the longest start first
     group: str = ""  # compile key: jobs of one group share a warm worker's compiled kernels
     members: list[Job] = field(default_factory=list)  # a batch: its point jobs (run together in one worker)
+    reported: set[str] = field(default_factory=set)  # keys of the members already finished (reported ended)
 
     @property
     def points(self) -> list[Job]:
@@ -122,12 +123,36 @@ def timeout_message(seconds: float, batch: bool = False) -> str:
 
 
 def finish_points(job: Job, message: str, finished: Finished) -> None:
-    """The job's worker is done with it (answered, died or was killed): each point job is finished with its
-    DONE record, or, without one, recorded failed with `message` (experiments.executors.record_crash)."""
+    """The job's worker is done with it (answered, died or was killed): each point job not finished yet
+    (`job.reported`) is finished with its DONE record, or, without one, recorded failed with `message`
+    (record_crash)."""
     for point in job.points:
+        if point.key in job.reported:
+            continue
         done = points.read_done(point.dir) or record_crash(point.dir, message, time.monotonic() - job.started,
                                                            log=job.dir)
         finished(point, done)
+
+
+def report_ended(job: Job, point_dir: str, finished: Finished) -> None:
+    """A batch's worker says one of its points has ended (files written): finish that point job now."""
+    for point in job.members:
+        if point.key not in job.reported and Path(point.dir).resolve() == Path(point_dir):
+            done = points.read_done(point.dir)
+            if done is not None:
+                job.reported.add(point.key)
+                finished(point, done)
+
+
+def final_reply(w: WarmWorker, job: Job, finished: Finished | None = None, timeout: float = 0.0) -> dict | None:
+    """The worker's answer for its job if it has come (the lines of a batch's ended points before it are
+    passed to `finished` on the way, or skipped without it)."""
+    msg = w.reply(timeout=timeout)
+    while msg is not None and "ended" in msg:
+        if finished is not None:
+            report_ended(job, msg["dir"], finished)
+        msg = w.reply()
+    return msg
 
 
 def next_job(pending: list[Job], group: str | None) -> Job:
@@ -202,9 +227,9 @@ class LocalExecutor:
     def _check_worker(self, w: WarmWorker, pending: list[Job], finished: Finished) -> WarmWorker | None:
         """Look at a busy worker: finished, dead, timed out or still running. The worker, or None if gone."""
         job = w.job
-        msg = w.reply()
+        msg = final_reply(w, job, finished)
         if msg is None and w.returncode is not None:
-            msg = w.reply()  # it may have answered just before exiting
+            msg = final_reply(w, job, finished)  # it may have answered just before exiting
         if msg is not None:
             if msg.get("respawn"):  # needs another runtime (threads, arch, precision): a fresh worker
                 w.close()
@@ -296,8 +321,8 @@ def _run_on_warm(job: Job, threads: int, max_points: int, max_memory: int) -> st
             w.send(job)
             msg = None
             while msg is None and w.returncode is None:
-                msg = w.reply(timeout=0.5)
-            msg = msg or w.reply()
+                msg = final_reply(w, job, timeout=0.5)
+            msg = msg or final_reply(w, job)
             if msg is None:
                 rc = w.returncode
                 w.kill()

@@ -4,7 +4,8 @@ one long-lived `python -m experiments.worker --serve` (see experiments.worker fo
     w = WarmWorker(threads=1, log=job.dir / "log.txt")
     w.send(job)                     # a point, or a batch (job.members: its points, one JSON line)
     reply = w.reply(timeout=0.2)    # {"dir", "status", "rss"} when the point finished, else None
-                                    # (a batch: {"dirs", "statuses", "rss"} once all its points ended)
+                                    # (a batch: {"dir", "ended"} as each of its points ended, then
+                                    # {"dirs", "statuses", "rss"} once all of them did)
     w.returncode                    # not None once the process is gone (then the held job failed)
 """
 
@@ -112,7 +113,8 @@ class WarmWorker:
         self.proc.stdin.flush()
 
     def reply(self, timeout: float = 0.0) -> dict | None:
-        """The worker's answer for the held job, if it has come (waits up to `timeout` s)."""
+        """The worker's next line for the held job, if it has come (waits up to `timeout` s): its answer (the
+        job is over), or, for a batch, `{"dir", "ended"}` when one of its points has ended (it goes on)."""
         if b"\n" not in self._buf:
             if timeout > 0:
                 select.select([self._fd], [], [], timeout)
@@ -126,6 +128,8 @@ class WarmWorker:
             return None
         line, self._buf = self._buf.split(b"\n", 1)
         msg = json.loads(line)
+        if "ended" in msg:
+            return msg
         self.job = None
         self.points += len(msg.get("dirs") or [None])
         self.rss = int(msg.get("rss") or 0)

@@ -18,8 +18,9 @@ arch or precision): the supervisor starts a fresh worker for it.
 
 A line that is a JSON list of point directories is one batch (`sweep run --batch N`): the points run
 together as worlds of engine batches (`run_points`, experiments.batch_runner), each written as soon as
-its run ended, the output going to the first point's `log.txt`; the reply is one line
-`{"dirs": [...], "statuses": [...], "rss": bytes}` (or `{"dirs": [...], "respawn": true}`).
+its run ended (then a line `{"dir": ..., "ended": status}`), the output going to the first point's
+`log.txt`; the reply is one line `{"dirs": [...], "statuses": [...], "rss": bytes}` (or
+`{"dirs": [...], "respawn": true}`).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ import os
 import sys
 import time
 import traceback
+from collections.abc import Callable
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -150,10 +152,11 @@ def _record_point(pdir: Path, cfg: dict, outcome: RunOutcome, stepping: float, k
 BUSY = {"status": "busy"}  # the record of a point another process holds
 
 
-def run_points(point_dirs: list[str | os.PathLike]) -> list[dict]:
+def run_points(point_dirs: list[str | os.PathLike], on_point: Callable[[Path, dict], None] | None = None) -> list[dict]:
     """Run the points of one batch (`sweep run --batch N`) together, as worlds of engine batches
     (experiments.batch_runner); their DONE records, in order (BUSY for a point another process holds).
-    Points already DONE are skipped; each point's files are written as soon as its run has ended."""
+    Points already DONE are skipped; each point's files are written as soon as its run has ended, and then
+    `on_point(point_dir, done)` is called."""
     pdirs = [Path(d) for d in point_dirs]
     dones: dict[Path, dict] = {}
     locks = []
@@ -174,7 +177,7 @@ def run_points(point_dirs: list[str | os.PathLike]) -> list[dict]:
             todo.append(pdir)
         if todo:
             _note_shared_log(todo)
-            dones.update(_run_batch_locked(todo))
+            dones.update(_run_batch_locked(todo, on_point))
     finally:
         for lock in locks:
             lock.close()
@@ -188,7 +191,7 @@ def _note_shared_log(pdirs: list[Path]) -> None:
             fh.write(f"batch of {len(pdirs)} points: the worker's output is in ../{pdirs[0].name}/{points.LOG}\n")
 
 
-def _run_batch_locked(pdirs: list[Path]) -> dict[Path, dict]:
+def _run_batch_locked(pdirs: list[Path], on_point: Callable[[Path, dict], None] | None) -> dict[Path, dict]:
     from .batch_runner import BatchMember, run_batch
 
     cfgs = [json.loads((p / points.CONFIG).read_text()) for p in pdirs]
@@ -212,6 +215,8 @@ def _run_batch_locked(pdirs: list[Path]) -> dict[Path, dict]:
         k = where[i]
         dones[pdirs[k]] = _record_point(pdirs[k], cfgs[k], outcome, clocks[i].seconds, kernels_before,
                                         {"points": keys, "index": k})
+        if on_point is not None:
+            on_point(pdirs[k], dones[pdirs[k]])
 
     if members:
         run_batch(members, threads=point_threads(cfgs[0]), arch=cfgs[0].get("arch", "cpu"), on_end=ended)
@@ -337,14 +342,16 @@ def _read_config(pdir: Path) -> dict:
 
 
 def _serve_batch(pdirs: list[Path], reply) -> bool:
-    """One batch of the warm worker loop: reply `{"dirs", "statuses", "rss", "seconds"}` (True), or ask for a
-    fresh worker (`{"dirs", "respawn": true}`; False: this one exits) when a point needs another runtime."""
+    """One batch of the warm worker loop: a line `{"dir", "ended": status}` as each point has ended (its files
+    written), then the reply `{"dirs", "statuses", "rss", "seconds"}` (True); or ask for a fresh worker
+    (`{"dirs", "respawn": true}`; False: this one exits) when a point needs another runtime."""
     if not all(fits_runtime(_read_config(p)) for p in pdirs):
         reply.write(json.dumps({"dirs": [str(p) for p in pdirs], "respawn": True}) + "\n")
         return False
     t0 = time.perf_counter()
     with output_to(pdirs[0] / points.LOG):
-        dones = run_points(pdirs)
+        dones = run_points(pdirs, lambda p, done: reply.write(json.dumps({"dir": str(p), "ended": done["status"]})
+                                                              + "\n"))
         print(f"worker {os.getpid()}: batch of {len(pdirs)}: "
               + ", ".join(f"{p.name} {d.get('status')}" for p, d in zip(pdirs, dones, strict=True))
               + f" in {time.perf_counter() - t0:.2f} s", file=sys.stderr)

@@ -36,6 +36,11 @@ def experiment(values=E_VALUES, **extra):
     return e
 
 
+def point_lines(stderr):
+    """The lines `sweep run` prints for finished points (status first)."""
+    return [ln for ln in stderr.splitlines() if ln.split("  ")[0] in ("ok", "failed", "diverged")]
+
+
 def points_by_e(out):
     df = pd.read_csv(out / "summary.csv")
     return {float(e): out / "points" / key for e, key in zip(df["E"], df["point"], strict=True)}
@@ -100,6 +105,7 @@ def test_the_first_three_points_ran_as_one_batch(runs):
     assert len({info[e]["pid"] for e in E_VALUES}) == 1  # one warm worker: the batch, then the last point
     assert "batch" not in info[3.0e3]  # the fourth point ran alone
     assert "batch size 3 (2 batch(es) of up to 3 points)" in stderr and "1 at once" in stderr
+    assert len(point_lines(stderr)) == 4  # one line per point, each reported once
     fresh = points_by_e(runs["process"][0])
     assert len({worker_info(fresh[e])["pid"] for e in E_VALUES[:3]}) == 1  # one fresh process per batch
     assert worker_info(fresh[3.0e3])["pid"] != worker_info(fresh[1.0e3])["pid"]
@@ -170,6 +176,7 @@ def test_a_sigkilled_batch_worker_fails_its_unfinished_points_and_a_rerun_comple
     assert finished and victims and finished | victims == set(done), done
     assert all("SIGKILL" in done[d]["message"] for d in victims)
     assert not checkpoints  # batched points are not checkpointed, even with checkpoint.every 0
+    assert len(point_lines(stderr)) == 3  # every point reported once: the ended ones as they ended
     stamps = {d: {p.name: p.stat().st_mtime_ns for p in d.iterdir()} for d in finished}
 
     r = sweep("run", f, "--out", "out", "--batch", "3", "--retry-failed", "--no-plot", cwd=tmp_path)
