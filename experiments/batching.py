@@ -15,7 +15,11 @@ put in the wrong batch only runs in a smaller one.
 estimate of experiments.cost), at most `AUTO_MAX`, and no more estimated work than the larger of one
 point's and the sweep's share of one job slot (total / slots, `AUTO_SLACK` over), so that the slots finish
 together: on the CPU the worlds of a
-batch share its cores, so a batch costs about the sum of its worlds (docs/sweeps.md says why).
+batch share its cores, so a batch costs about the sum of its worlds (docs/sweeps.md says why). On a GPU
+(`--arch cuda` ...) the worlds of a batch run side by side in each launch, and a small scene fills a few
+percent of the device: `--batch auto` there aims at `AUTO_PARTICLES_GPU` particles, at most `AUTO_MAX_GPU`
+worlds, with no cap on work (a batch costs about its longest world). The GPU rule is not measured yet (no
+GPU has been lent to this project; benchmarks/gpu_check.py times it where one is).
 """
 
 from __future__ import annotations
@@ -32,6 +36,9 @@ AUTO = "auto"
 AUTO_PARTICLES = 50_000  # particles a batch aims at with --batch auto (CPU)
 AUTO_MAX = 16  # worlds a batch holds at most with --batch auto
 AUTO_SLACK = 1.1  # a batch's work may pass a slot's share by this factor
+AUTO_PARTICLES_GPU = 2_000_000  # ... on a GPU (one launch holds millions of particles)
+AUTO_MAX_GPU = 64
+ARCHES = ("cpu", "cuda", "gpu", "vulkan", "metal")  # `sweep run --arch`
 BUCKETS_PER_OCTAVE = 4  # particle-count buckets of the cheap key (the engine buckets sizes on 2^(1/4) too)
 
 
@@ -67,13 +74,14 @@ class Unit:
     group: str
 
 
-def auto_size(particles: float) -> int:
+def auto_size(particles: float, arch: str = "cpu") -> int:
     """`--batch auto`'s most points a batch of points of about `particles` particles each (before its cap
     on work)."""
-    return max(1, min(AUTO_MAX, math.floor(AUTO_PARTICLES / max(particles, 1.0))))
+    target, most = (AUTO_PARTICLES, AUTO_MAX) if arch == "cpu" else (AUTO_PARTICLES_GPU, AUTO_MAX_GPU)
+    return max(1, min(most, math.floor(target / max(particles, 1.0))))
 
 
-def plan_batches(units: Sequence[Unit], size: int | str, slots: int) -> list[list[str]]:
+def plan_batches(units: Sequence[Unit], size: int | str, slots: int, arch: str = "cpu") -> list[list[str]]:
     """The keys of `units` in batches of up to `size` (or the auto size of their group) points of one
     cheap key, each batch the next longest points of its group; batches longest first (summed cost)."""
     if size == 1:
@@ -82,11 +90,11 @@ def plan_batches(units: Sequence[Unit], size: int | str, slots: int) -> list[lis
     for u in sorted(units, key=lambda u: -u.cost):
         groups.setdefault(u.group, []).append(u)
     work_cap = math.inf
-    if size == AUTO and units:
+    if size == AUTO and units and arch == "cpu":
         work_cap = AUTO_SLACK * max(max(u.cost for u in units), sum(u.cost for u in units) / max(1, slots))
     batches: list[list[Unit]] = []
     for members in groups.values():
-        n = auto_size(max(u.particles for u in members)) if size == AUTO else int(size)
+        n = auto_size(max(u.particles for u in members), arch) if size == AUTO else int(size)
         batches += _chunks(members, n, work_cap)
     batches.sort(key=lambda b: -sum(u.cost for u in b))
     return [[u.key for u in b] for b in batches]

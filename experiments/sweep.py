@@ -109,7 +109,7 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int | None = None, ex
               console: Console | None = None, threads: int | None = None, isolation: str = "warm",
               timeout: float | None = None, max_points: int = DEFAULT_MAX_POINTS,
               max_memory: int = DEFAULT_MAX_MEMORY, plot: bool = True, keep_stale: bool = False,
-              batch: int | str = 1) -> int:
+              batch: int | str = 1, arch: str = "cpu") -> int:
     """Run the plan's unfinished points into `out`; 0 if every selected point ended ok (or diverged as
     expected), else 1. `jobs` (default: one per core, at most one per point or batch) points run at once
     with `threads` Taichi threads each (default: cores // jobs); `batch` (an int, or "auto": see
@@ -140,7 +140,7 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int | None = None, ex
         estimates = {p.key: estimate(p.scene) for p in todo_points}
         units = [Unit(p.key, estimates[p.key].work, estimates[p.key].particles,
                       batch_group(p.scene, estimates[p.key].particles)) for p in todo_points]
-        batches = plan_batches(units, batch, slots=jobs or default_jobs(len(todo_points)))
+        batches = plan_batches(units, batch, slots=jobs or default_jobs(len(todo_points)), arch=arch)
         jobs = jobs or default_jobs(len(batches))
         ex = make_executor(executor, jobs, address, threads=threads, isolation=isolation, timeout=timeout,
                            max_points=max_points, max_memory=max_memory)
@@ -151,7 +151,7 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int | None = None, ex
             if problem is not None:
                 console.print(f"[red]damaged[/] point {p.key} ({escape(p.label)}): {escape(problem)}; redoing it",
                               highlight=False, soft_wrap=True)
-            points.prepare(pdir, point_config(plan, p, ex.threads))
+            points.prepare(pdir, point_config(plan, p, ex.threads, arch))
             todo.append(Job(key=p.key, dir=pdir, label=p.label, values=p.values, cost=estimates[p.key].work,
                             group=compile_key(p.scene)))
         units_to_run = _batch_jobs(todo, batches)

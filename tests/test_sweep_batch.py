@@ -237,6 +237,9 @@ def test_auto_batch_size_rule():
     units = [Unit("big", 10.0, 1_000, "x"), *(Unit(str(k), 2.0, 1_000, "x") for k in range(5))]
     assert plan_batches(units, AUTO, slots=2) == [["big"], ["0", "1", "2", "3", "4"]]
     assert plan_batches(units, 3, slots=2) == [["big", "0", "1"], ["2", "3", "4"]]  # N given: N a batch
+    # on a GPU the worlds of a batch run side by side: bigger batches, no cap on a batch's work
+    assert auto_size(particles=6_400, arch="cuda") == 64 and auto_size(particles=100_000, arch="cuda") == 20
+    assert plan_batches(units, AUTO, slots=2, arch="cuda") == [["big", "0", "1", "2", "3", "4"]]
 
 
 def test_a_failing_metric_fails_its_point_only(tmp_path):

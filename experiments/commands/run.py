@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..batching import parse_batch
+from ..batching import ARCHES, parse_batch
 from ..errors import ConfigError
 from ..executors import ISOLATIONS
 from ..overrides import parse_sets
@@ -22,6 +22,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--isolation", choices=ISOLATIONS, default="warm",
                    help="warm: long-lived workers run point after point with Taichi kept warm (default); "
                         "process: one fresh process per point")
+    p.add_argument("--arch", choices=ARCHES, default="cpu",
+                   help="where Taichi runs the points: cpu (default) or a GPU backend (cuda, gpu, vulkan, metal)")
     p.add_argument("--batch", default="1", metavar="N|auto",
                    help="run up to N points of one compiled structure together as one batch (default 1: none); "
                         "auto: a size for the device (CPU: ~50k particles a batch, at most 16)")
@@ -72,4 +74,4 @@ def main(args: argparse.Namespace) -> int:
                      address=args.address, only=only, retry_failed=args.retry_failed, threads=args.threads,
                      isolation=args.isolation, timeout=args.timeout, max_points=args.max_points,
                      max_memory=int(args.max_memory * 2**20), plot=not args.no_plot,
-                     keep_stale=args.keep_stale, batch=batch)
+                     keep_stale=args.keep_stale, batch=batch, arch=args.arch)
