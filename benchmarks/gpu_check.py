@@ -49,9 +49,9 @@ def device_name() -> str:
         return "unknown (no nvidia-smi)"
 
 
-def agreement(arch: str, work: Path, timeout: float) -> list[dict]:
+def agreement(arch: str, work: Path, timeout: float, only: list[str] | None = None) -> list[dict]:
     rows = []
-    for cfg in VERIFICATION:
+    for cfg in [c for c in VERIFICATION if not only or c.stem in only]:
         frames = {}
         for a in ("cpu", arch):
             out = work / f"{cfg.stem}-{a}"
@@ -113,12 +113,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--full", action="store_true", help="also the youngs_modulus full profile")
     ap.add_argument("--out", default=None, help="where the sweeps write (default: a temporary folder)")
     ap.add_argument("--timeout", type=float, default=900, help="seconds per sweep")
+    ap.add_argument("--only", nargs="+", default=None, metavar="NAME",
+                    help="only these verification configs (e.g. free_fall; a dry run of the script on the CPU)")
     args = ap.parse_args(argv)
     work = Path(args.out or tempfile.mkdtemp(prefix="gpu_check-"))
     work.mkdir(parents=True, exist_ok=True)
     device = device_name()
     print(f"device: {device}; arch {args.arch}")
-    agree = agreement(args.arch, work, args.timeout)
+    agree = agreement(args.arch, work, args.timeout, args.only)
     print(pd.DataFrame(agree).to_string(index=False))
     fast = speed(args.arch, ["quick"] + ([None] if args.full else []), work, args.timeout)
     print(pd.DataFrame(fast).to_string(index=False))
