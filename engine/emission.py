@@ -7,6 +7,8 @@ particle index) and along the distance the jet travelled in the substep, with fr
 
 import taichi as ti
 
+from .transfer import stencil_base_func
+
 
 def build_emit(s):
     """The emit kernel of solver `s`."""
@@ -17,7 +19,8 @@ def build_emit(s):
     aux_fields = [getattr(s, a) for a in st.aux_states]
     aux_inits = [next(sp.aux_init for sp in st.specs if sp.aux == a) for a in st.aux_states]
     vec = ti.types.vector(dim, float)
-    sel = s.sel
+    sel, next_box, S = s.sel, s.next_box, st.stencil
+    stencil_base = stencil_base_func(s)
 
     @ti.func
     def hash01(i, salt):
@@ -51,6 +54,9 @@ def build_emit(s):
                 phi = 6.283185307179586 * hash01(q, 2)
                 off = r * (ti.cos(phi) * a + ti.sin(phi) * b)
             x[p] = pos + off + direc * (hash01(q, 3) * travel)
+            base, fx = stencil_base(w, x[p])  # in the box of the coming substep (engine.substep)
+            ti.atomic_min(next_box[w, 0], base)
+            ti.atomic_max(next_box[w, 1], base + S)
             v[p] = direc * speed
             C[p] = ti.zero(C[p])
             mass[p] = p_mass

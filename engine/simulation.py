@@ -110,8 +110,9 @@ class Simulation:
     def attach(self, solver, world: int) -> None:
         """Take world `world` of `solver` (its fields and kernels) and load the initial state into it."""
         self.solver, self.world = solver, world
-        self._maxima, self._n_active = upload(self)
         self._io = WorldArgs(solver.worlds, world, self._maxima_dtype(), self.time_cfg.j_range)
+        self._maxima, self._n_active = upload(self)
+        solver.find_box(self._io.step)  # the first substep's box (later ones come from each G2P)
         self.t, self.step_count = 0.0, 0
         self._emitted = [0] * len(self.emitters)
         self._stats = StepStats()
@@ -393,6 +394,7 @@ class Simulation:
     def restore(self, state: dict[str, np.ndarray]) -> None:
         """Put back a `state()` taken from a Simulation of the same scene (same fields and sizes)."""
         restore_state(self, state)
+        self.solver.find_box(self._io.step)
         self._stats = StepStats()
 
 

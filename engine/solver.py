@@ -71,6 +71,7 @@ class Solver:
         self.grid_v0 = ti.Vector.field(dim, float, (W, *sz.grid)) if st.transfer == "flip" else None
         self.grid_n = ti.Vector.field(dim, ti.i32, W)  # real node counts (<= the compiled sz.grid)
         self.box = ti.Vector.field(dim, ti.i32, (W, 2))  # the nodes a substep touches: box[w,0] <= node < box[w,1]
+        self.next_box = ti.Vector.field(dim, ti.i32, (W, 2))  # the stencils of the positions G2P left
         self.n_obj = ti.field(ti.i32, W)  # real number of objects (<= sz.n_objects)
         self.wall_type = ti.field(ti.i32, (W, 2 * dim))
         self.wall_mu = ti.field(float, (W, 2 * dim))
@@ -110,7 +111,7 @@ class Solver:
         tr = build_transfer(self, mat.constitutive)
         colored = st.scatter == "colored"
         p2g_colored = self.scatter.build(tr.stencil_base, tr.p2g_particle, self.particle_state) if colored else None
-        self.substep = build_substep(self, tr, p2g_colored)
+        self.substep, self.find_box = build_substep(self, tr, p2g_colored)
         self.rebin = self.scatter.rebin if colored else None
         self.frame.build(mat)
         self.frame_end, self.run_checks = self.frame.frame_end, self.frame.run_checks

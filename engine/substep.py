@@ -26,7 +26,7 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
     dim, images, W = s.st.dim, s.st.wall_images, s.worlds
     D_inv_factor = 4.0 if s.st.kernel == "quadratic" else 3.0
     grid_n, dxf, n_active, n_binned, x, pad = s.grid_n, s.dx, s.n_active, s.n_binned, s.x, s.pad
-    box, S, sel, d_inv = s.box, s.st.stencil, s.sel, s.d_inv
+    box, S, sel, d_inv, next_box = s.box, s.st.stencil, s.sel, s.d_inv, s.next_box
     max_c, max_v, max_gradv = s.max_c, s.max_v, s.max_gradv
     colored = p2g_colored is not None
     union = ti.Vector.field(dim, ti.i32, 2)  # the union of the selected worlds' boxes
@@ -44,18 +44,10 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
     fold = [folding(d) for d in range(dim)]  # image walls: fold onto the mirrors, one axis after the other
 
     @ti.func
-    def stress_and_box(io: ti.template()):
-        """box[w, 0] <= node < box[w, 1]: the nodes the particles' stencils reach (with image walls also the
-        mirrors of the wall nodes among them); with the stress pass also every particle's constitutive
-        update (engine.transfer.stress_particle) and the largest squared wave speed. In blocks of particles
-        with one atomic per block."""
-        ti.loop_config(serialize=True)
-        for k in range(sel.n_selected[None]):
-            w = sel.selected[k]
-            box[w, 0] = grid_n[w]
-            box[w, 1] = ti.zero(grid_n[w])
-            max_c[w] = 0.0
-            d_inv[w] = D_inv_factor / (dxf[w] * dxf[w])
+    def particle_box(io: ti.template(), target: ti.template(), stress: ti.template()):
+        """target[w, 0] <= node < target[w, 1] for the stencils of every selected world's particles (target
+        set to an empty box before); with `stress` also the constitutive update of each (the stress pass)
+        and the largest squared wave speed into max_c. In blocks of particles with one atomic per block."""
         nb = sel.blocks(G2P_BLOCK)
         ti.loop_config(block_dim=1)
         for i in range(sel.span(nb)):
@@ -67,12 +59,44 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
             for p in range(p0 + b * G2P_BLOCK, p0 + ti.min(n_active[w], (b + 1) * G2P_BLOCK)):
                 base, fx = tr.stencil_base(w, x[p])
                 lo, hi = ti.min(lo, base), ti.max(hi, base + S)
-                if ti.static(s.st.stress_pass):
+                if ti.static(stress):
                     affine, c2_ = tr.stress_particle(p, dt, D_inv)
                     c2 = ti.max(c2, c2_)
-            ti.atomic_min(box[w, 0], lo)
-            ti.atomic_max(box[w, 1], hi)
-            ti.atomic_max(max_c[w], c2)
+            ti.atomic_min(target[w, 0], lo)
+            ti.atomic_max(target[w, 1], hi)
+            if ti.static(stress):
+                ti.atomic_max(max_c[w], c2)
+
+    @ti.func
+    def empty_box(target: ti.template()):
+        """An empty box (grid_n, 0) in target for every selected world, to grow by atomics."""
+        ti.loop_config(serialize=True)
+        for k in range(sel.n_selected[None]):
+            w = sel.selected[k]
+            target[w, 0] = grid_n[w]
+            target[w, 1] = ti.zero(grid_n[w])
+
+    @ti.func
+    def stress_and_box(io: ti.template()):
+        """box[w, 0] <= node < box[w, 1]: the nodes the particles' stencils reach (with image walls also the
+        mirrors of the wall nodes among them). Without the stress pass it is the box the last G2P found for
+        the positions it left (`next_box`, or `find_box`'s after a load, restore or emission), so no pass
+        over the particles is needed for it; with the stress pass that pass does every particle's
+        constitutive update (engine.transfer.stress_particle) and the largest squared wave speed, and finds
+        the box on the way. In blocks of particles with one atomic per block."""
+        ti.loop_config(serialize=True)
+        for k in range(sel.n_selected[None]):
+            w = sel.selected[k]
+            if ti.static(s.st.stress_pass):
+                box[w, 0] = grid_n[w]
+                box[w, 1] = ti.zero(grid_n[w])
+            else:
+                box[w, 0] = next_box[w, 0]
+                box[w, 1] = next_box[w, 1]
+            max_c[w] = 0.0
+            d_inv[w] = D_inv_factor / (dxf[w] * dxf[w])
+        if ti.static(s.st.stress_pass):
+            particle_box(io, box, True)
         ti.loop_config(serialize=True)
         for k in range(sel.n_selected[None]):
             w = sel.selected[k]
@@ -151,6 +175,8 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
             w = sel.selected[k]
             max_v[w] = 0.0
             max_gradv[w] = 0.0
+            next_box[w, 0] = grid_n[w]
+            next_box[w, 1] = ti.zero(grid_n[w])
         if ti.static(colored):  # CPU: blocks of particles, each one task with one atomic per maximum
             nb = sel.blocks(G2P_BLOCK)
             ti.loop_config(block_dim=1)  # (an atomic per particle made the threads contend: no speed-up)
@@ -159,12 +185,19 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
                 dt, dx = io[w, 1], dxf[w]
                 D_inv = d_inv[w]
                 v2, g2 = 0.0, 0.0
+                lo, hi = grid_n[w], ti.zero(grid_n[w])
                 p0 = sel.start(w)
                 for p in range(p0 + b * G2P_BLOCK, p0 + ti.min(n_active[w], (b + 1) * G2P_BLOCK)):
                     v2_, g2_ = tr.g2p_particle(p, dt, dx, D_inv)
                     v2, g2 = ti.max(v2, v2_), ti.max(g2, g2_)
+                    if ti.static(not s.st.stress_pass):  # the next substep's box, from the new positions
+                        base, fx = tr.stencil_base(w, x[p])
+                        lo, hi = ti.min(lo, base), ti.max(hi, base + S)
                 ti.atomic_max(max_v[w], v2)
                 ti.atomic_max(max_gradv[w], g2)
+                if ti.static(not s.st.stress_pass):
+                    ti.atomic_min(next_box[w, 0], lo)
+                    ti.atomic_max(next_box[w, 1], hi)
         else:
             n = sel.most[None]
             for i in range(sel.span(n)):
@@ -175,6 +208,10 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
                     v2, g2 = tr.g2p_particle(sel.start(w) + j, dt, dx, D_inv)
                     ti.atomic_max(max_v[w], v2)
                     ti.atomic_max(max_gradv[w], g2)
+                    if ti.static(not s.st.stress_pass):
+                        base, fx = tr.stencil_base(w, x[sel.start(w) + j])
+                        ti.atomic_min(next_box[w, 0], base)
+                        ti.atomic_max(next_box[w, 1], base + S)
         ti.loop_config(serialize=True)
         for k in range(sel.n_selected[None]):
             w = sel.selected[k]
@@ -182,4 +219,11 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
             io[w, 3] = max_v[w]
             io[w, 4] = max_gradv[w]
 
-    return substep
+    @ti.kernel
+    def find_box(io: ti.types.ndarray()):
+        """next_box of the selected worlds from their particles as they are (after a load or a restore)."""
+        sel.select(io)
+        empty_box(next_box)
+        particle_box(io, next_box, False)
+
+    return substep, find_box
