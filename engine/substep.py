@@ -6,8 +6,9 @@ parallel, and leaves P2G only the scatter: the coloured slabs of the CPU scatter
 (three for a cube 17 nodes across), so work inside them is work the second thread often cannot share.
 Otherwise it stays inside P2G, where it is cheaper.
 
-The grid loops run over that box only (`touched_box`): the nodes of every particle's stencil, grown to the
-mirrors of the wall nodes inside it with image walls. A node outside it is neither read nor written this
+The grid loops run over that box only (`stress_and_box`): the nodes of every particle's stencil, grown to the
+mirrors of the wall nodes inside it with image walls, found by the G2P before (`next_box`) or, with the
+stress pass, by that pass. A node outside it is neither read nor written this
 substep, so what an earlier substep left there never matters, and a small body in a large box pays for its
 own nodes, not the box's. With several worlds the loops span the union of their boxes and each world
 works on its own.
