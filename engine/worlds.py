@@ -28,7 +28,7 @@ class Worlds:
     """The selection of worlds a launch works on, and the functions that map loop items to worlds."""
 
     def __init__(self, s):
-        self.n = W = s.sz.worlds
+        W = s.sz.worlds
         self.stride = stride = world_stride(s.sz.capacity, W)
         self.selected = ti.field(ti.i32, W)  # the worlds this launch works on, in world order
         self.n_selected = ti.field(ti.i32, ())
