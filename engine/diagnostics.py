@@ -51,6 +51,7 @@ class FramePass:
         F = s.F
         gravity, origin, upper, dxf, pad, n_active, sel = s.gravity, s.origin, s.upper, s.dx, s.pad, s.n_active, s.sel
         bpw = self.blocks_per_world
+        serial = s.serial  # engine.runtime.serial_loops
         energy_density, det_of = mat.energy_density, mat.det_of
         frame_buf = self.frame_buf
         n_out = self.n_diag_out
@@ -72,7 +73,7 @@ class FramePass:
             into its own partial row, then the partials reduced in block order: the same sums, to the bit,
             whatever the thread count."""
             nbm = sel.blocks(DIAG_BLOCK)
-            ti.loop_config(block_dim=1)  # one task per block of particles (see engine.runtime.CPU_LOOPS)
+            ti.loop_config(block_dim=1, serialize=serial)  # a task per block (engine.runtime.CPU_LOOPS)
             for i in range(sel.span(nbm)):
                 w, b = sel.item(i, nbm)
                 n = n_active[w]
@@ -240,6 +241,7 @@ class FramePass:
                 check[w, CI["outside_particle"]] = 1e30
                 check[w, CI["j_particle"]] = 1e30
             n = sel.most[None]
+            ti.loop_config(serialize=serial)
             for i in range(sel.span(n)):
                 w, q = sel.item(i, n)
                 if q < n_active[w]:

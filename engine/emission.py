@@ -21,6 +21,7 @@ def build_emit(s):
     vec = ti.types.vector(dim, float)
     sel, next_box, S = s.sel, s.next_box, st.stencil
     stencil_base = stencil_base_func(s)
+    serial = s.serial  # engine.runtime.serial_loops
 
     @ti.func
     def hash01(i, salt):
@@ -43,6 +44,7 @@ def build_emit(s):
             helper = ti.select(ti.abs(direc[0]) < 0.9, ti.Vector([1.0, 0.0, 0.0]), ti.Vector([0.0, 1.0, 0.0]))
             a = direc.cross(helper).normalized()
             b = direc.cross(a)
+        ti.loop_config(serialize=serial)
         for i in range(k):
             q = n0 + i  # the new particle's index in its world
             p = sel.start(w) + q

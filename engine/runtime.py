@@ -26,8 +26,24 @@ CPU_LOOPS = dict(make_cpu_multithreading_loop=False, cpu_block_dim_adaptive=Fals
 # Taichi's offline-cache key holds cpu_max_num_threads, so every new thread count compiled every kernel again
 # (20-40 s per structure). The thread pool takes the requested count at init; after it, the compile config
 # carries this fixed value, which the compiled loops only use as an upper bound on the pool's threads (the
-# task sizes above do not depend on it), so every thread count loads the same cached kernels.
+# task sizes above do not depend on it), so every thread count above one loads the same cached kernels (one thread
+# compiles its own variant with every loop serial: serial_loops).
 CACHE_THREADS = 256
+
+
+def serial_loops() -> bool:
+    """Whether the engine's loops run on the calling thread: on the CPU with one thread.
+
+    Taichi's thread pool runs every parallel loop on its pool threads while the calling thread waits, even
+    with one thread: the caller wakes a pool thread and sleeps until it is woken back. On this 2-core
+    virtual machine, which halts an idle vCPU at once, that round trip costs about 45 us per loop
+    (`benchmarks/loop_cost.py`), against 3 us of work for a 6,400-item loop, and a substep has five or
+    more such loops. With one thread there is nothing to share, so the kernels compile every loop serial
+    (`ti.loop_config(serialize=True)`): the same iterations in the same order, the same bits. This is a
+    compile-time choice, so one thread and several threads compile (and cache) one variant each; any
+    two thread counts above one share theirs.
+    """
+    return _STATE.get("arch") == "cpu" and _STATE.get("threads") == 1
 
 
 def cache_dir() -> Path:

@@ -66,6 +66,7 @@ class Scatter:
         coloured P2G loop, a ti.func(io) of the substep's per-world rows; `particle_state` lists every
         per-particle field the binning moves."""
         s, dim = self.s, self.s.st.dim
+        serial = s.serial  # engine.runtime.serial_loops
         pairs = self._scratch(particle_state)
         x, n_active, max_c, sel, dxf = s.x, s.n_active, s.max_c, s.sel, s.dx
         extent, reorder_min, axis_of = self.extent, self.reorder_min, self.axis
@@ -84,6 +85,7 @@ class Scatter:
                 extent[w, 0] = ti.Vector([1e30] * dim)
                 extent[w, 1] = ti.Vector([-1e30] * dim)
             n = sel.most[None]
+            ti.loop_config(serialize=serial)
             for i in range(sel.span(n)):
                 w, j = sel.item(i, n)
                 if j < n_active[w]:
@@ -99,9 +101,11 @@ class Scatter:
                     if span[d] > widest:
                         axis, widest = d, span[d]
                 axis_of[w] = axis
+            ti.loop_config(serialize=serial)
             for i in range(sel.span(n_slabs)):
                 w, k = sel.item(i, n_slabs)
                 cursor[w, k] = 0
+            ti.loop_config(serialize=serial)
             for i in range(sel.span(n)):
                 w, j = sel.item(i, n)
                 if j < n_active[w]:
@@ -127,16 +131,19 @@ class Scatter:
                     order[p0 + cursor[w, sl]] = p
                     cursor[w, sl] += 1
             for q in ti.static(range(len(pairs))):  # every per-particle field into slab order
+                ti.loop_config(serialize=serial)
                 for i in range(sel.span(n)):  # (worlds under reorder_min move nothing: j < 0 below)
                     w, j = sel.item(i, n)
                     if j < ti.select(n_active[w] >= reorder_min[None], n_active[w], 0):
                         p = sel.start(w) + j
                         pairs[q][1][p] = pairs[q][0][order[p]]
+                ti.loop_config(serialize=serial)
                 for i in range(sel.span(n)):
                     w, j = sel.item(i, n)
                     if j < ti.select(n_active[w] >= reorder_min[None], n_active[w], 0):
                         p = sel.start(w) + j
                         pairs[q][0][p] = pairs[q][1][p]
+            ti.loop_config(serialize=serial)
             for i in range(sel.span(n)):  # moved: slot j is the j-th of the slab order
                 w, j = sel.item(i, n)
                 if j < ti.select(n_active[w] >= reorder_min[None], n_active[w], 0):
@@ -153,7 +160,7 @@ class Scatter:
         @ti.func
         def p2g_colored(io: ti.template()):
             for color in ti.static(range(2)):
-                ti.loop_config(block_dim=1)
+                ti.loop_config(block_dim=1, serialize=serial)
                 for i in range(sel.span(half)):  # every other slab in parallel, each slab serially
                     w, k = sel.item(i, half)
                     dt, dx = io[w, 1], dxf[w]

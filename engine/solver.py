@@ -15,6 +15,7 @@ The kernels are assembled from small builders, each with one job:
 
 import taichi as ti
 
+from . import runtime
 from .diagnostics import CHECK, CI, DI, DIAG, FRAME_BLOCK, N_CHECK, N_DIAG, FramePass
 from .emission import build_emit
 from .material_dispatch import build_material_funcs
@@ -47,6 +48,7 @@ class Solver:
         self.st, self.sz = st, sz
         dim, W = st.dim, sz.worlds
         self.worlds = W
+        self.serial = runtime.serial_loops()  # every loop on the calling thread (CPU, one thread)
         self.stride = world_stride(sz.capacity, W)  # pool slots per world (engine.worlds)
         cap = W * self.stride
         self.x = ti.Vector.field(dim, float, cap)
@@ -128,6 +130,7 @@ class Solver:
         x, v, C, F, J, pw = self.x, self.v, self.C, self.F, self.J, self.plastic_work
         mass, vol, obj, kind, birth, n_active = self.mass, self.vol, self.obj, self.kind, self.birth, self.n_active
         pid = self.pid
+        serial = self.serial  # engine.runtime.serial_loops
         aux_fields = [getattr(self, a) for a in st.aux_states]
         aux_inits = [next(sp.aux_init for sp in st.specs if sp.aux == a) for a in st.aux_states]
         n_binned, slab_start, n_slabs, check = self.n_binned, self.slab_start, self.n_slabs, self.check
@@ -142,6 +145,7 @@ class Solver:
         def load(w: ti.i32, xs: ti.types.ndarray(), vs: ti.types.ndarray(), ms: ti.types.ndarray(),
                  vols: ti.types.ndarray(), objs: ti.types.ndarray(), kinds_: ti.types.ndarray(),
                  js: ti.types.ndarray(), n: ti.i32):
+            ti.loop_config(serialize=serial)
             for i in range(n):
                 p = sel.start(w) + i
                 for d in ti.static(range(dim)):
@@ -169,6 +173,7 @@ class Solver:
         def configure(w: ti.i32, params: ti.types.ndarray(), ints: ti.types.ndarray(), reals: ti.types.ndarray()):
             """World w's settings: parameter rows; ints = grid_n (dim), n_obj, pad, wall types (2 dim);
             reals = wall friction (2 dim), gravity, origin, upper (dim each), dx, flip ratio."""
+            ti.loop_config(serialize=serial)
             for o, k in ti.ndrange(params.shape[0], n_params):
                 obj_param[w, o][k] = params[o, k]
             ti.loop_config(serialize=True)
@@ -196,17 +201,22 @@ class Solver:
             """World w's fields back to zero, as in a fresh process: a cached solver carries nothing from the
             scene it ran before into the next one."""
             for f in ti.static(pool):
+                ti.loop_config(serialize=serial)
                 for i in range(stride):
                     f[sel.start(w) + i] = ti.zero(f[sel.start(w) + i])
             for f in ti.static(grids):
+                ti.loop_config(serialize=serial)
                 for I in ti.grouped(ti.ndrange(*self.sz.grid)):
                     f[w, I] = ti.zero(f[w, I])
             for f in ti.static((fp.part, fp.part_obj, fp.part_ck)):
+                ti.loop_config(serialize=serial)
                 for b in range(per_world_blocks):
                     for I in ti.grouped(ti.ndrange(*f.shape[1:])):
                         f[w * per_world_blocks + b, I] = 0.0
+            ti.loop_config(serialize=serial)
             for i in range(N_CHECK):
                 check[w, i] = 0.0
+            ti.loop_config(serialize=serial)
             for i in range(n_slabs + 1):
                 slab_start[w, i] = 0
             max_c[w] = 0.0
@@ -218,6 +228,7 @@ class Solver:
         @ti.kernel
         def particle_stress(w: ti.i32):
             """Von Mises equivalent of the Cauchy stress (Pa) of each particle of world w, into stress_out."""
+            ti.loop_config(serialize=serial)
             for i in range(n_active[w]):
                 p = sel.start(w) + i
                 stress_out[p] = mat.von_mises(p)

@@ -30,6 +30,7 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
     box, S, sel, d_inv, next_box = s.box, s.st.stencil, s.sel, s.d_inv, s.next_box
     max_c, max_v, max_gradv = s.max_c, s.max_v, s.max_gradv
     colored = p2g_colored is not None
+    serial = s.serial  # on the CPU with one thread every loop runs on the calling thread (engine.runtime)
     union = ti.Vector.field(dim, ti.i32, 2)  # the union of the selected worlds' boxes
 
     def folding(d):
@@ -50,7 +51,7 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
         set to an empty box before); with `stress` also the constitutive update of each (the stress pass)
         and the largest squared wave speed into max_c. In blocks of particles with one atomic per block."""
         nb = sel.blocks(G2P_BLOCK)
-        ti.loop_config(block_dim=1)
+        ti.loop_config(block_dim=1, serialize=serial)
         for i in range(sel.span(nb)):
             w, b = sel.item(i, nb)
             dt, D_inv = io[w, 1], d_inv[w]
@@ -126,18 +127,22 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
         lo, hi = union[0], union[1]
         if ti.static(W == 1):  # one world: its box, without a world axis to split the loop index by
             if ti.static(dim == 2):
+                ti.loop_config(serialize=serial)
                 for i, j in ti.ndrange((lo[0], hi[0]), (lo[1], hi[1])):
                     body(0, ti.Vector([i, j]), io[0, 1])
             else:
+                ti.loop_config(serialize=serial)
                 for i, j, m in ti.ndrange((lo[0], hi[0]), (lo[1], hi[1]), (lo[2], hi[2])):
                     body(0, ti.Vector([i, j, m]), io[0, 1])
         elif ti.static(dim == 2):
+            ti.loop_config(serialize=serial)
             for k, i, j in ti.ndrange(sel.n_selected[None], (lo[0], hi[0]), (lo[1], hi[1])):
                 w = sel.selected[k]
                 node = ti.Vector([i, j])
                 if (node >= box[w, 0]).all() and (node < box[w, 1]).all():
                     body(w, node, io[w, 1])
         else:
+            ti.loop_config(serialize=serial)
             for k, i, j, m in ti.ndrange(sel.n_selected[None], (lo[0], hi[0]), (lo[1], hi[1]), (lo[2], hi[2])):
                 w = sel.selected[k]
                 node = ti.Vector([i, j, m])
@@ -161,6 +166,7 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
                     ti.atomic_max(max_c[w], tr.p2g_particle(p, dt, dx, D_inv, True))
         else:  # GPU: atomic adds for every particle
             n = sel.most[None]
+            ti.loop_config(serialize=serial)
             for i in range(sel.span(n)):
                 w, j = sel.item(i, n)
                 if j < n_active[w]:
@@ -180,7 +186,7 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
             next_box[w, 1] = ti.zero(grid_n[w])
         if ti.static(colored):  # CPU: blocks of particles, each one task with one atomic per maximum
             nb = sel.blocks(G2P_BLOCK)
-            ti.loop_config(block_dim=1)  # (an atomic per particle made the threads contend: no speed-up)
+            ti.loop_config(block_dim=1, serialize=serial)  # (an atomic per particle: threads contend)
             for i in range(sel.span(nb)):
                 w, b = sel.item(i, nb)
                 dt, dx = io[w, 1], dxf[w]
@@ -201,6 +207,7 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
                     ti.atomic_max(next_box[w, 1], hi)
         else:
             n = sel.most[None]
+            ti.loop_config(serialize=serial)
             for i in range(sel.span(n)):
                 w, j = sel.item(i, n)
                 if j < n_active[w]:

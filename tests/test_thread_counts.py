@@ -1,7 +1,8 @@
 """Thread counts share compiled kernels: Taichi's offline-cache key holds `cpu_max_num_threads`, so a new
 thread count used to compile every kernel again (about 20-40 s per structure). engine.runtime sizes the
-thread pool by the requested count and keeps the cache-keyed value fixed, so a second process with another
-thread count loads every kernel from the cache; the results are the same to the bit."""
+thread pool by the requested count and keeps the cache-keyed value fixed, so a process with another thread
+count above one loads every kernel from the cache. One thread compiles its own variant once, every loop
+serial (engine.runtime.serial_loops); the results are the same to the bit whatever the thread count."""
 
 import os
 import subprocess
@@ -36,9 +37,15 @@ def cached(cache: Path) -> set[str]:
 
 def test_a_new_thread_count_compiles_nothing_and_changes_nothing(tmp_path):
     cache = tmp_path / "ticache"
-    one = run(1, cache)
+    two = run(2, cache)
     first = cached(cache)
     assert first, "the first process wrote no kernels into its cache"
-    two = run(2, cache)
-    assert cached(cache) == first  # the 2-thread process compiled no kernel of its own
-    assert two == one  # positions and energy identical to the bit
+    three = run(3, cache)
+    assert cached(cache) == first  # the 3-thread process compiled no kernel of its own
+    assert three == two  # positions and energy identical to the bit
+    one = run(1, cache)
+    serial = cached(cache) - first
+    assert serial, "one thread compiled no serial variant"
+    assert one == two
+    run(1, cache)
+    assert cached(cache) == first | serial  # and compiles it only once
