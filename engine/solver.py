@@ -68,8 +68,10 @@ class Solver:
         # one row per world from here on
         self.n_active = ti.field(ti.i32, W)
         self.obj_param = ti.Vector.field(N_PARAMS, float, (W, sz.n_objects))
-        self.grid_v = ti.Vector.field(dim, float, (W, *sz.grid))
+        # P2G's momentum and mass, zero outside a substep (its grid update takes them and clears them)
+        self.grid_p = ti.Vector.field(dim, float, (W, *sz.grid))
         self.grid_m = ti.field(float, (W, *sz.grid))
+        self.grid_v = ti.Vector.field(dim, float, (W, *sz.grid))  # node velocity, for G2P
         self.grid_v0 = ti.Vector.field(dim, float, (W, *sz.grid)) if st.transfer == "flip" else None
         self.grid_n = ti.Vector.field(dim, ti.i32, W)  # real node counts (<= the compiled sz.grid)
         self.box = ti.Vector.field(dim, ti.i32, (W, 2))  # the nodes a substep touches: box[w,0] <= node < box[w,1]
@@ -193,7 +195,7 @@ class Solver:
 
         pool = [f for f in (*self.particle_state, stress_out, self.affine, self.order, self.scatter.key)
                 if f is not None]
-        grids = [f for f in (self.grid_v, self.grid_m, self.grid_v0) if f is not None]
+        grids = [f for f in (self.grid_p, self.grid_m, self.grid_v, self.grid_v0) if f is not None]
         per_world_blocks = fp.blocks_per_world
 
         @ti.kernel

@@ -1,5 +1,5 @@
-"""The substep kernel of one solver: the particles' stress and the grid box they touch, clear it, P2G,
-(image walls: fold), grid update with walls, G2P; for every selected world (engine.worlds) with its own dt.
+"""The substep kernel of one solver: the particles' stress and the grid box they touch, P2G, (image walls:
+fold), grid update with walls, G2P; for every selected world (engine.worlds) with its own dt.
 
 With `Structure.stress_pass` (3D with an SVD) the constitutive update runs in that first pass, fully
 parallel, and leaves P2G only the scatter: the coloured slabs of the CPU scatter are few for a compact body
@@ -8,10 +8,12 @@ Otherwise it stays inside P2G, where it is cheaper.
 
 The grid loops run over that box only (`stress_and_box`): the nodes of every particle's stencil, grown to the
 mirrors of the wall nodes inside it with image walls, found by the G2P before (`next_box`) or, with the
-stress pass, by that pass. A node outside it is neither read nor written this
-substep, so what an earlier substep left there never matters, and a small body in a large box pays for its
-own nodes, not the box's. With several worlds the loops span the union of their boxes and each world
-works on its own.
+stress pass, by that pass. A small body in a large box pays for its own nodes, not the box's. P2G's mass and
+momentum (grid_m, grid_p) are zero everywhere between substeps: the grid update visits every node P2G can
+have written, turns them into the node velocity (grid_v, the only grid G2P reads, written for every node of
+the box) and sets them back to zero. So no substep clears the grid (a parallel loop fewer), and what a
+node outside the box holds in grid_v is never read. With several worlds the loops span the union of their
+boxes and each world works on its own.
 """
 
 
@@ -38,10 +40,6 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
         def fold(w, node, dt):
             tr.fold_node(w, node, d, dt)
         return fold
-
-    @ti.func
-    def clear(w, node, dt):
-        tr.clear_node(w, node)
 
     fold = [folding(d) for d in range(dim)]  # image walls: fold onto the mirrors, one axis after the other
 
@@ -153,7 +151,6 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
     def substep(io: ti.types.ndarray()):
         sel.select(io)
         stress_and_box(io)
-        each_node(clear, io)
         if ti.static(colored):
             p2g_colored(io)
             ti.loop_config(serialize=True)  # the few particles not yet binned (emitted since): serially

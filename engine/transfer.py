@@ -59,7 +59,7 @@ def build_transfer(s, constitutive) -> SimpleNamespace:  # noqa: C901 - the tran
     weights = weights_func(quadratic)
     stencil_base = stencil_base_func(s)
     x, v, C, mass, vol, affine_f = s.x, s.v, s.C, s.mass, s.vol, s.affine
-    grid_v, grid_m, grid_v0, grid_n = s.grid_v, s.grid_m, s.grid_v0, s.grid_n
+    grid_p, grid_m, grid_v, grid_v0, grid_n = s.grid_p, s.grid_m, s.grid_v, s.grid_v0, s.grid_n
     wall_type, wall_mu, gravity, upper, pad = s.wall_type, s.wall_mu, s.gravity, s.upper, s.pad
     flip_ratio, world_of = s.flip_ratio, s.sel.world_of
 
@@ -116,7 +116,7 @@ def build_transfer(s, constitutive) -> SimpleNamespace:  # noqa: C901 - the tran
             mn = node
             mn[d] = m
             impulse = dt * grid_m[w, node] * gravity[w]
-            grid_v[w, mn] += image(w, grid_v[w, node] + impulse, side, d) - impulse
+            grid_p[w, mn] += image(w, grid_p[w, node] + impulse, side, d) - impulse
             grid_m[w, mn] += grid_m[w, node]
 
     @ti.func
@@ -159,18 +159,18 @@ def build_transfer(s, constitutive) -> SimpleNamespace:  # noqa: C901 - the tran
 
     # ---------------------------------------------------------------- grid
     @ti.func
-    def clear_node(w, node):
-        grid_v[w, node] = ti.zero(grid_v[w, node])
-        grid_m[w, node] = 0.0
-
-    @ti.func
     def update_node(w, node, dt):
-        """Momentum to velocity, gravity, walls."""
+        """Momentum to velocity (grid_v; zero where no mass), gravity, walls; and the node's mass and
+        momentum back to zero for the next P2G, so no substep needs a pass that clears them."""
+        gv = ti.zero(grid_v[w, node])
         if grid_m[w, node] > 0:
-            gv = grid_v[w, node] / grid_m[w, node]
+            gv = grid_p[w, node] / grid_m[w, node]
             if ti.static(flip):
                 grid_v0[w, node] = gv
-            grid_v[w, node] = wall_velocity(w, gv + dt * gravity[w], node)
+            gv = wall_velocity(w, gv + dt * gravity[w], node)
+        grid_v[w, node] = gv
+        grid_p[w, node] = ti.zero(gv)
+        grid_m[w, node] = 0.0
 
     # ---------------------------------------------------------------- particles
     @ti.func
@@ -205,10 +205,10 @@ def build_transfer(s, constitutive) -> SimpleNamespace:  # noqa: C901 - the tran
             node = base + offset
             dmv = wt * (mv + affine @ ((offset - fx) * dx))
             if ti.static(atomic):
-                grid_v[wd, node] += dmv
+                grid_p[wd, node] += dmv
                 grid_m[wd, node] += wt * mass[p]
             else:
-                grid_v[wd, node] = grid_v[wd, node] + dmv
+                grid_p[wd, node] = grid_p[wd, node] + dmv
                 grid_m[wd, node] = grid_m[wd, node] + wt * mass[p]
         return c2
 
@@ -239,7 +239,6 @@ def build_transfer(s, constitutive) -> SimpleNamespace:  # noqa: C901 - the tran
         return new_v.norm_sqr(), new_C.norm_sqr()
 
     return SimpleNamespace(stencil_base=stencil_base, stencil_of=stencil_of,
-                           clear_node=clear_node,
                            update_node=update_node, fold_node=fold_node, stress_particle=stress_particle,
                            p2g_particle=p2g_particle,
                            g2p_particle=g2p_particle)

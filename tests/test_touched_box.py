@@ -1,5 +1,6 @@
-"""The grid loops of a substep run over the box of nodes the particles touch (engine.substep.touched_box):
-a small body in a large box pays for its own nodes, and nothing outside that box is ever read."""
+"""The grid loops of a substep run over the box of nodes the particles touch (engine.substep): a small body
+in a large box pays for its own nodes, nothing outside that box is ever read, and P2G's mass and momentum
+are zero everywhere between substeps (the grid update clears what it took, so no pass clears the grid)."""
 
 from __future__ import annotations
 
@@ -19,13 +20,38 @@ def _corner_block(boundary: str) -> Simulation:
                       numerics=Numerics(boundary=boundary))
 
 
+def _outside_next_box(sim: Simulation) -> np.ndarray:
+    """Mask of the grid nodes outside the box the next substep works on: the stencils of the positions the
+    last G2P left (next_box), with image walls grown to the mirrors of the wall nodes among them."""
+    s, pad = sim.solver, sim.domain.padding
+    lo, hi = (a.copy() for a in s.next_box.to_numpy()[0])
+    n = np.array(sim.grid_shape)
+    if sim.structure.wall_images:
+        for d in range(sim.domain.dim):
+            lo_face, hi_face = pad, n[d] - 2 - pad
+            if lo[d] < lo_face:
+                hi[d] = max(hi[d], 2 * lo_face - lo[d] + 1)
+            if hi[d] - 1 > hi_face:
+                lo[d] = min(lo[d], 2 * hi_face - (hi[d] - 1))
+    lo, hi = np.maximum(lo, 0), np.minimum(hi, n)
+    inside = np.zeros(s.sz.grid, bool)  # the compiled grid (a bucket at least the scene's)
+    inside[tuple(slice(a, b) for a, b in zip(lo, hi, strict=True))] = True
+    return ~inside
+
+
 def _steps(sim: Simulation, n: int, garbage: bool) -> dict:
     s = sim.solver
     for _ in range(n):
-        if garbage:  # whatever a substep does not clear must never be read
-            s.grid_m.fill(1e6)
+        if garbage:  # node velocities are written before G2P reads them; nothing outside the box is read
             s.grid_v.fill(-3e5)
+            out = _outside_next_box(sim)
+            m, p = s.grid_m.to_numpy(), s.grid_p.to_numpy()
+            m[0][out], p[0][out] = 1e6, 7e5
+            s.grid_m.from_numpy(m)
+            s.grid_p.from_numpy(p)
         sim.advance(sim.t + 2e-4)
+        if not garbage:  # the grid update left P2G's mass and momentum zero for the next substep
+            assert not s.grid_m.to_numpy().any() and not s.grid_p.to_numpy().any()
     return sim.particles(("x", "v", "C", "F"))
 
 
