@@ -11,7 +11,9 @@ slab-sorted index list `order`.
 
 `Scatter(solver)` holds the binning fields; `build(stencil_base, p2g_particle, particle_state)` compiles
 the re-binning kernel and returns the coloured P2G loop. Particles not yet binned (emitted since) are
-scattered with atomic adds.
+scattered with atomic adds; that loop is compiled only for scenes with emitters. With one thread the slabs
+run in one serial loop in the order of the two colours, so P2G is compiled once rather than once per colour
+(the cube's cold start: 13 s -> 9 s).
 """
 
 
@@ -158,17 +160,27 @@ class Scatter:
         half = n_slabs // 2
 
         @ti.func
+        def p2g_slab(w, sl, io: ti.template()):
+            """P2G of slab sl of world w, serially, in slab order."""
+            dt, dx = io[w, 1], dxf[w]
+            D_inv = s.d_inv[w]
+            c2 = 0.0  # the slab's largest squared wave speed: one atomic per slab, not per particle
+            for j in range(slab_start[w, sl], slab_start[w, sl + 1]):
+                c2 = ti.max(c2, p2g_particle(order[sel.start(w) + j], dt, dx, D_inv, False))
+            ti.atomic_max(max_c[w], c2)
+
+        @ti.func
         def p2g_colored(io: ti.template()):
-            for color in ti.static(range(2)):
-                ti.loop_config(block_dim=1, serialize=serial)
-                for i in range(sel.span(half)):  # every other slab in parallel, each slab serially
-                    w, k = sel.item(i, half)
-                    dt, dx = io[w, 1], dxf[w]
-                    D_inv = s.d_inv[w]
-                    sl = 2 * k + color
-                    c2 = 0.0  # the slab's largest squared wave speed: one atomic per slab, not per particle
-                    for j in range(slab_start[w, sl], slab_start[w, sl + 1]):
-                        c2 = ti.max(c2, p2g_particle(order[sel.start(w) + j], dt, dx, D_inv, False))
-                    ti.atomic_max(max_c[w], c2)
+            if ti.static(serial):  # one thread: the slabs in the parallel schedule's order, in one loop
+                ti.loop_config(serialize=True)  # (the same sums to the bit; P2G compiled once, not twice)
+                for i in range(sel.span(n_slabs)):
+                    w, q = sel.item(i, n_slabs)
+                    p2g_slab(w, 2 * (q % half) + q // half, io)
+            else:
+                for color in ti.static(range(2)):
+                    ti.loop_config(block_dim=1)
+                    for i in range(sel.span(half)):  # every other slab in parallel, each slab serially
+                        w, k = sel.item(i, half)
+                        p2g_slab(w, 2 * k + color, io)
 
         return p2g_colored

@@ -218,8 +218,10 @@ class Simulation:
             return False
         dx = self.domain.dx
         self._travel += v * self._last_dt / dx
-        unbinned = self._n_active - self._n_binned
-        return self._travel + 2.0 * v * dt / dx > slab_budget(self.numerics.stencil) or unbinned > 0.1 * self.n_active
+        unbinned = self._n_active - self._n_binned  # emitted since; the substep scatters them with atomics,
+        # compiled only where a scene has emitters (engine.substep): without, every particle is binned first
+        allowed = 0.1 * self.n_active if self.structure.emitters else 0
+        return self._travel + 2.0 * v * dt / dx > slab_budget(self.numerics.stencil) or unbinned > allowed
 
     def _plan_substep(self, t_end: float) -> tuple[float, float, float, bool]:
         """(dt, wave speed, particle speed, whether to re-bin first) of the next substep towards t_end;

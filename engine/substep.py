@@ -153,14 +153,15 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
         stress_and_box(io)
         if ti.static(colored):
             p2g_colored(io)
-            ti.loop_config(serialize=True)  # the few particles not yet binned (emitted since): serially
-            for k in range(sel.n_selected[None]):
-                w = sel.selected[k]
-                dt, dx = io[w, 1], dxf[w]
-                D_inv = d_inv[w]
-                p0 = sel.start(w)
-                for p in range(p0 + n_binned[w], p0 + n_active[w]):
-                    ti.atomic_max(max_c[w], tr.p2g_particle(p, dt, dx, D_inv, True))
+            if ti.static(s.st.emitters):  # the few particles emitted since the last binning: serially
+                ti.loop_config(serialize=True)  # (without emitters every particle is binned before a substep)
+                for k in range(sel.n_selected[None]):
+                    w = sel.selected[k]
+                    dt, dx = io[w, 1], dxf[w]
+                    D_inv = d_inv[w]
+                    p0 = sel.start(w)
+                    for p in range(p0 + n_binned[w], p0 + n_active[w]):
+                        ti.atomic_max(max_c[w], tr.p2g_particle(p, dt, dx, D_inv, True))
         else:  # GPU: atomic adds for every particle
             n = sel.most[None]
             ti.loop_config(serialize=serial)
