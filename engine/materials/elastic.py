@@ -9,7 +9,8 @@ from typing import ClassVar
 
 import taichi as ti
 
-from .base import Elasticity, KindSpec, svd
+from .base import Elasticity, KindSpec
+from .polar import rotation_funcs
 from .strain import LAM, MU, lame_wave_speed2, strain_funcs
 
 
@@ -33,34 +34,18 @@ class Elastic(Elasticity):
 @cache
 def corotated_funcs(dim: int, viscous: bool) -> SimpleNamespace:
     s = strain_funcs(dim)
+    rotation = rotation_funcs(dim)  # R = U V^T, by an SVD only where F is inverted (engine.materials.polar)
 
     @ti.func
     def update(F, J, aux, C, prm, dt):
-        U, sig, V = svd(F)
-        return s.corotated_tau(prm[MU], prm[LAM], F, U, V), F, J, aux, 0.0
+        return s.corotated_tau(prm[MU], prm[LAM], F, rotation(F)), F, J, aux, 0.0
 
     @ti.func
     def energy(F, J, aux, prm):
-        Jf = F.determinant()
-        e = 0.0
-        if ti.static(dim == 2):
-            # sum (sigma_i - 1)^2 = |F - R|^2 for the rotation R of the polar decomposition, which in 2D is
-            # the direction of (F00 + F11, F10 - F01): no SVD for the per-frame energy of an uninverted F.
-            # The difference F - R is formed first (|F|^2 - 2 tr(R^T F) + 2 cancels to nothing in f32 for a
-            # stiff body's small strains)
-            if Jf > 0:
-                a, b = F[0, 0] + F[1, 1], F[1, 0] - F[0, 1]
-                n = ti.sqrt(a * a + b * b)
-                c, s_ = a / n, b / n
-                R = ti.Matrix([[c, -s_], [s_, c]])
-                e = prm[MU] * (F - R).norm_sqr() + 0.5 * prm[LAM] * (Jf - 1.0) ** 2
-            else:
-                U, sig, V = svd(F)
-                e = s.corotated_psi(prm[MU], prm[LAM], sig, Jf)
-        else:
-            U, sig, V = svd(F)
-            e = s.corotated_psi(prm[MU], prm[LAM], sig, Jf)
-        return e
+        """mu sum (sigma_i - 1)^2 + lam/2 (J - 1)^2, the first term as |F - R|^2 (R = U V^T, so F - R =
+        U (Sigma - I) V^T). F - R is formed first: |F|^2 - 2 tr(R^T F) + d cancels to nothing in f32 for a
+        stiff body's small strains."""
+        return prm[MU] * (F - rotation(F)).norm_sqr() + 0.5 * prm[LAM] * (F.determinant() - 1.0) ** 2
 
     return SimpleNamespace(update=update, energy=energy, wave_speed2=lame_wave_speed2)
 

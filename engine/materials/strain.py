@@ -30,10 +30,10 @@ def strain_funcs(dim: int) -> SimpleNamespace:
         return mu * e + 0.5 * lam * (J - 1.0) ** 2
 
     @ti.func
-    def corotated_tau(mu, lam, F, U, V):
+    def corotated_tau(mu, lam, F, R):
         """Fixed-corotated Kirchhoff stress 2 mu (F - R) F^T + lam J (J - 1) I, R = U V^T."""
         J = F.determinant()
-        return 2 * mu * (F - U @ V.transpose()) @ F.transpose() + lam * J * (J - 1.0) * ti.Matrix.identity(float, dim)
+        return 2 * mu * (F - R) @ F.transpose() + lam * J * (J - 1.0) * ti.Matrix.identity(float, dim)
 
     @ti.func
     def hencky_psi(mu, lam, eps):

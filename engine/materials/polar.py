@@ -1,0 +1,79 @@
+"""The rotation of the polar decomposition F = R S, without an SVD where it is not needed.
+
+Fixed-corotated elasticity needs only R = U V^T, not the singular values. For an uninverted F:
+- in 2D, R is the rotation by the angle of (F00 + F11, F10 - F01), exactly;
+- in 3D, Newton's iteration for the orthogonal polar factor (Higham 1986), X <- (X + X^-T) / 2 from X = F,
+  converges quadratically to R (for F = R (I + e), the error e goes to about e^2 / 2 per step: three steps
+  at 10 % strain, five or six for a threefold stretch). X^-T is the cofactor matrix over det X (three
+  cross products), so a step costs about 60 flops against some 1,500 for Taichi's 3x3 SVD. The iteration
+  stops after the step whose change |X_new - X|^2 is below change_tol() (the error left is about its
+  square, under the working precision).
+An inverted F (det F <= 0; in 3D also a nearly degenerate one, det F <= MIN_DET) or one that has not
+converged after MAX_STEPS falls back to the SVD (rotation variant, as before), so the result is U V^T in
+every case.
+"""
+
+import taichi as ti
+
+from .base import svd
+
+MIN_DET = 1e-3  # det F at or below this: the SVD (inversion, near collapse: Newton converges slowly there)
+MAX_STEPS = 12  # a threefold stretch takes 6 steps; past this the SVD takes over
+
+
+def change_tol() -> float:
+    """|X_new - X|^2 below which the last step left an error under the working precision."""
+    f64 = ti.lang.impl.get_runtime().default_fp == ti.f64
+    return 1e-16 if f64 else 1e-10
+
+
+@ti.func
+def cofactor3(X):
+    """The cofactor matrix of a 3x3 matrix (det X * X^-T): its columns are cross products of X's columns."""
+    c0, c1, c2 = ti.Vector([X[0, 0], X[1, 0], X[2, 0]]), ti.Vector([X[0, 1], X[1, 1], X[2, 1]]), \
+        ti.Vector([X[0, 2], X[1, 2], X[2, 2]])
+    a, b, c = c1.cross(c2), c2.cross(c0), c0.cross(c1)
+    return ti.Matrix([[a[0], b[0], c[0]], [a[1], b[1], c[1]], [a[2], b[2], c[2]]])
+
+
+@ti.func
+def newton_polar3(F, tol: ti.template()):
+    """(R, converged) by Newton's iteration from X = F (det F > 0)."""
+    X = F
+    done = 0
+    for _ in range(MAX_STEPS):
+        cof = cofactor3(X)
+        det = (X[0, 0] * cof[0, 0] + X[1, 0] * cof[1, 0] + X[2, 0] * cof[2, 0])
+        Xn = 0.5 * (X + cof / det)
+        change = (Xn - X).norm_sqr()
+        X = Xn
+        if change < tol:
+            done = 1
+            break
+    return X, done
+
+
+def rotation_funcs(dim: int):
+    """`rotation(F)`: U V^T of F's rotation-variant SVD, by the cheapest exact route for F."""
+    tol = change_tol()
+
+    @ti.func
+    def rotation(F):
+        R = ti.Matrix.identity(float, dim)
+        J = F.determinant()
+        ok = 0
+        if J > ti.static(0.0 if dim == 2 else MIN_DET):
+            if ti.static(dim == 2):
+                a, b = F[0, 0] + F[1, 1], F[1, 0] - F[0, 1]
+                n = ti.sqrt(a * a + b * b)
+                c, s = a / n, b / n
+                R = ti.Matrix([[c, -s], [s, c]])
+                ok = 1
+            else:
+                R, ok = newton_polar3(F, tol)
+        if not ok:
+            U, sig, V = svd(F)
+            R = U @ V.transpose()
+        return R
+
+    return rotation

@@ -1,0 +1,121 @@
+"""The fixed-corotated rotation R = U V^T without an SVD (engine.materials.polar): the closed form in 2D and
+Newton's polar iteration in 3D agree with the rotation-variant SVD's U V^T, computed in f64 by NumPy, to
+f32 round-off over small strains, large stretches and near-collapse, and are Taichi's SVD for an inverted F;
+and the corotated stress of a stiff body's tiny strain keeps its digits."""
+
+from functools import cache
+
+import numpy as np
+import pytest
+import taichi as ti
+
+from engine import runtime
+from engine.materials.polar import rotation_funcs
+from engine.materials.strain import strain_funcs
+
+
+@cache
+def _kernel(dim: int, n: int):
+    rotation, s = rotation_funcs(dim), strain_funcs(dim)
+    F_in, R_out, R_svd, tau = (ti.Matrix.field(dim, dim, float, n) for _ in range(4))
+
+    @ti.kernel
+    def run(mu: float, lam: float):
+        for i in range(n):
+            R_out[i] = rotation(F_in[i])
+            U, sig, V = ti.svd(F_in[i])
+            R_svd[i] = U @ V.transpose()
+            tau[i] = s.corotated_tau(mu, lam, F_in[i], R_out[i])
+
+    return run, F_in, R_out, R_svd, tau
+
+
+def evaluate(F: np.ndarray, mu: float = 1.0, lam: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(R, Taichi's f32 SVD U V^T, corotated tau) at each F."""
+    runtime.init()
+    run, F_in, R_out, R_svd, tau = _kernel(F.shape[1], len(F))
+    F_in.from_numpy(F.astype(np.float32))
+    run(mu, lam)
+    return tuple(f.to_numpy().astype(np.float64) for f in (R_out, R_svd, tau))
+
+
+def svd_rotation(F: np.ndarray) -> np.ndarray:
+    """U V^T of the rotation-variant SVD (U, V proper rotations; the smallest singular value negative for an
+    inverted F), in f64."""
+    U, _, Vt = np.linalg.svd(F)
+    for k in range(len(F)):
+        if np.linalg.det(U[k]) < 0:
+            U[k][:, -1] *= -1
+        if np.linalg.det(Vt[k]) < 0:
+            Vt[k][-1] *= -1
+    return U @ Vt
+
+
+def rotations(rng, dim: int, n: int) -> np.ndarray:
+    Q, _ = np.linalg.qr(rng.normal(size=(n, dim, dim)))
+    Q[np.linalg.det(Q) < 0, :, 0] *= -1
+    return Q
+
+
+def deformations(rng, dim: int, n: int, lo: float, hi: float, flip: bool = False) -> np.ndarray:
+    """U diag(sigma) V^T with sigma uniform in [lo, hi] (the last one negative with flip)."""
+    sig = rng.uniform(lo, hi, (n, dim))
+    if flip:
+        sig[:, -1] *= -1
+    return rotations(rng, dim, n) @ (sig[:, :, None] * rotations(rng, dim, n))
+
+
+CASES = {  # singular value ranges
+    "small strain": (0.99, 1.01, False),
+    "moderate": (0.7, 1.4, False),
+    "large stretch": (0.3, 4.0, False),
+    "near collapse": (0.05, 0.2, False),
+    "inverted": (0.5, 1.5, True),
+}
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_rotation_is_the_svd_rotation(dim, case):
+    lo, hi, flip = CASES[case]
+    F = deformations(np.random.default_rng(3 + dim), dim, 512, lo, hi, flip)
+    R, R_svd, _ = evaluate(F)
+    if flip:  # inverted: the SVD itself, as before (its sign convention is Taichi's)
+        np.testing.assert_allclose(R, R_svd, atol=1e-6)
+        return
+    ref = svd_rotation(F)
+    err = np.abs(R - ref).max(axis=(1, 2))
+    # a rotation is determined to the precision of F over the gap between singular values (near collapse,
+    # the SVD's own f32 rotation errs as much)
+    tol = 3e-5 if case != "near collapse" else 5e-4
+    assert err.max() < tol, f"{case}: worst |R - U V^T| = {err.max():.3g} at F = {F[err.argmax()]}"
+    np.testing.assert_allclose(np.einsum("kij,kil->kjl", R, R), np.broadcast_to(np.eye(dim), R.shape),
+                               atol=3 * tol)
+    assert (np.linalg.det(R) > 0).all()
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("strain", [1e-6, 1e-5, 1e-3])
+def test_stiff_tiny_strain_stress_keeps_its_digits(dim, strain):
+    """E = 1e10 Pa at strains down to 1e-6 (the stability study's stiffest point near rest), F in f32: the
+    corotated stress (f32 throughout) is as close to the exact f64 stress as the one from Taichi's f32 SVD
+    (its rotation, the stress then formed in f64), and at 1e-5 within 1 %."""
+    rng = np.random.default_rng(11)
+    E, nu = 1e10, 0.3
+    mu, lam = E / (2 * (1 + nu)), E * nu / ((1 + nu) * (1 - 2 * nu))
+    eps = rng.uniform(-strain, strain, (256, dim, dim))
+    F = rotations(rng, dim, 256) @ (np.eye(dim) + 0.5 * (eps + eps.transpose(0, 2, 1)))
+    F = F.astype(np.float32).astype(np.float64)  # the F the kernel sees
+    _, R_svd, tau = evaluate(F, mu, lam)
+    J = np.linalg.det(F)
+
+    def stress(R):
+        return 2 * mu * (F - R) @ F.transpose(0, 2, 1) + (lam * J * (J - 1))[:, None, None] * np.eye(dim)
+
+    exact = stress(svd_rotation(F))
+    scale = np.abs(exact).max(axis=(1, 2))
+    new = np.median(np.abs(tau - exact).max(axis=(1, 2)) / scale)
+    old = np.median(np.abs(stress(R_svd) - exact).max(axis=(1, 2)) / scale)
+    assert new <= 1.25 * old, f"median relative error {new:.3g} against the SVD's {old:.3g}"
+    if strain >= 1e-5:
+        assert new < 0.01 * (1e-5 / strain)
