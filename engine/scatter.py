@@ -1,4 +1,4 @@
-"""The CPU scatter schedule: particles binned on the device into slabs of SLAB_WIDTH grid nodes along the
+"""The CPU scatter schedule: particles binned on the device into slabs of `slab_width` grid nodes along the
 axis of largest extent; slabs of one parity never write the same grid node, so P2G scatters every other
 slab in parallel, each slab serially by one thread, without atomics.
 
@@ -19,16 +19,24 @@ run in one serial loop in the order of the two colours, so P2G is compiled once 
 
 import taichi as ti
 
-SLAB_WIDTH = 8  # grid nodes per slab of the colored (lock-free) scatter
+SLAB_WIDTH_2D = 8  # grid nodes per slab of the colored (lock-free) scatter in 2D
 # Particles are moved into slab order only from this many on: below it the pool stays in the caches and the
 # move costs more than it saves (ball into target, 5,771 / 50,804 particles: 0.89 / 0.94x with it; 900,000
 # particles: 1.6-1.9x; the lattice block of the cost curve broke even between 1e5 and 3e5).
 REORDER_MIN = 131072
 
 
-def slab_budget(stencil: int) -> int:
+def slab_width(dim: int, stencil: int) -> int:
+    """Grid nodes per slab: 8 in 2D; in 3D the narrowest that leaves a cell of travel (stencil + 1), since a
+    3D body spans fewer nodes per axis for its particles and three 8-node slabs across a compact body are
+    too few to share (mpm3d's water at 2 threads 1.21x, the 15,625-particle cube 1.10x, measured against 8;
+    1 thread unchanged; in 2D 4-node slabs cost mpm128's mixed scene 9 % at 2 threads)."""
+    return SLAB_WIDTH_2D if dim == 2 else stencil + 1
+
+
+def slab_budget(dim: int, stencil: int) -> int:
     """Cells a particle may travel after binning before slabs of one colour could write the same node."""
-    return (SLAB_WIDTH - stencil + 1) // 2
+    return (slab_width(dim, stencil) - stencil + 1) // 2
 
 
 class Scatter:
@@ -37,7 +45,8 @@ class Scatter:
     def __init__(self, s):
         self.s = s
         W, cap = s.worlds, s.worlds * s.stride
-        self.n_slabs = 2 * ((max(s.sz.grid) // SLAB_WIDTH + 3) // 2)  # even: two colours of equal count
+        self.width = width = slab_width(s.st.dim, s.st.stencil)
+        self.n_slabs = 2 * ((max(s.sz.grid) // width + 3) // 2)  # even: two colours of equal count
         self.order = ti.field(ti.i32, cap)  # each world's pool slots sorted by slab (the identity once moved)
         self.key = ti.field(ti.i32, cap)  # each particle's slab while binning
         self.slab_start = ti.field(ti.i32, (W, self.n_slabs + 1))
@@ -74,6 +83,7 @@ class Scatter:
         extent, reorder_min, axis_of = self.extent, self.reorder_min, self.axis
         order, key, slab_start, cursor, n_binned, n_slabs = (self.order, self.key, self.slab_start, self.cursor,
                                                               self.n_binned, self.n_slabs)
+        width = self.width
 
         @ti.kernel
         def rebin(io: ti.types.ndarray()):
@@ -116,7 +126,7 @@ class Scatter:
                     k = 0
                     for d in ti.static(range(dim)):
                         if d == axis_of[w]:
-                            k = base[d] // SLAB_WIDTH
+                            k = base[d] // width
                     key[p] = k
                     ti.atomic_add(cursor[w, k], 1)
             ti.loop_config(serialize=True)

@@ -221,7 +221,8 @@ class Simulation:
         unbinned = self._n_active - self._n_binned  # emitted since; the substep scatters them with atomics,
         # compiled only where a scene has emitters (engine.substep): without, every particle is binned first
         allowed = 0.1 * self.n_active if self.structure.emitters else 0
-        return self._travel + 2.0 * v * dt / dx > slab_budget(self.numerics.stencil) or unbinned > allowed
+        budget = slab_budget(self.domain.dim, self.numerics.stencil)
+        return self._travel + 2.0 * v * dt / dx > budget or unbinned > allowed
 
     def _plan_substep(self, t_end: float) -> tuple[float, float, float, bool]:
         """(dt, wave speed, particle speed, whether to re-bin first) of the next substep towards t_end;

@@ -20,14 +20,14 @@ from .diagnostics import CHECK, CI, DI, DIAG, FRAME_BLOCK, N_CHECK, N_DIAG, Fram
 from .emission import build_emit
 from .material_dispatch import build_material_funcs
 from .materials import AUX_STATES, N_PARAMS
-from .scatter import SLAB_WIDTH, Scatter, slab_budget
+from .scatter import Scatter, slab_budget, slab_width
 from .structure import Sizes, Structure, bucket, bucketed
 from .substep import build_substep
 from .transfer import build_transfer
 from .worlds import Worlds, world_stride
 
-__all__ = ["CHECK", "CI", "DI", "DIAG", "FRAME_BLOCK", "N_CHECK", "N_DIAG", "SLAB_WIDTH", "Sizes", "Solver",
-           "Structure", "bucket", "bucketed", "get_solver", "slab_budget"]
+__all__ = ["CHECK", "CI", "DI", "DIAG", "FRAME_BLOCK", "N_CHECK", "N_DIAG", "Sizes", "Solver",
+           "Structure", "bucket", "bucketed", "get_solver", "slab_budget", "slab_width"]
 
 _CACHE: dict = {}
 

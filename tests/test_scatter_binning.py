@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from engine import Domain, Elastic, Emitter, ParticleSet, Simulation, Water
-from engine.scatter import REORDER_MIN, SLAB_WIDTH
+from engine.scatter import REORDER_MIN
 
 
 def block(lo, size, n, material, name):
@@ -42,7 +42,7 @@ def rebin_and_check(sim):
     for k in range(len(start) - 1):
         members = order[start[k]:start[k + 1]]  # the slots of slab k (moved: start[k], start[k] + 1, ...)
         assert np.all(np.diff(slot_before[pid[members]]) > 0)  # stable: in the order of the slots before
-        assert np.all(base[members] // SLAB_WIDTH == k), f"slab {k} holds particles of other slabs"
+        assert np.all(base[members] // s.scatter.width == k), f"slab {k} holds particles of other slabs"
     after = sim.particles(("x", "v", "C", "F"))
     for name, a in seen.items():  # a reader sees the same particles in the same order
         assert np.array_equal(a, after[name], equal_nan=True), name
