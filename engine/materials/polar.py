@@ -53,6 +53,15 @@ def newton_polar3(F, tol: ti.template()):
     return X, done
 
 
+@ti.func
+def rotation2(F):
+    """The rotation of a 2x2 F with det F > 0 (then (a, b) below is not zero): the angle of (a, b)."""
+    a, b = F[0, 0] + F[1, 1], F[1, 0] - F[0, 1]
+    n = ti.sqrt(a * a + b * b)
+    c, s = a / n, b / n
+    return ti.Matrix([[c, -s], [s, c]])
+
+
 def rotation_funcs(dim: int):
     """`rotation(F)`: U V^T of F's rotation-variant SVD, by the cheapest exact route for F."""
     tol = change_tol()
@@ -60,20 +69,19 @@ def rotation_funcs(dim: int):
     @ti.func
     def rotation(F):
         R = ti.Matrix.identity(float, dim)
-        J = F.determinant()
-        ok = 0
-        if J > ti.static(0.0 if dim == 2 else MIN_DET):
-            if ti.static(dim == 2):
-                a, b = F[0, 0] + F[1, 1], F[1, 0] - F[0, 1]
-                n = ti.sqrt(a * a + b * b)
-                c, s = a / n, b / n
-                R = ti.Matrix([[c, -s], [s, c]])
-                ok = 1
+        if ti.static(dim == 2):
+            if F.determinant() > 0:
+                R = rotation2(F)
             else:
+                U, sig, V = svd(F)
+                R = U @ V.transpose()
+        else:
+            ok = 0
+            if F.determinant() > MIN_DET:
                 R, ok = newton_polar3(F, tol)
-        if not ok:
-            U, sig, V = svd(F)
-            R = U @ V.transpose()
+            if not ok:
+                U, sig, V = svd(F)
+                R = U @ V.transpose()
         return R
 
     return rotation
