@@ -21,13 +21,11 @@ CACHE_LOCK = "ticache.lock"
 # iterations, so a loop over fewer than 1,024 items ran on one thread: the coloured scatter (8-20 slabs
 # per colour) and the frame pass (one item per 256 particles) were serial whatever the thread count. Without
 # it each loop is cut into tasks of `block_dim` iterations that idle threads take in turn: 64 by default, 1
-# where a loop says so (slabs, particle blocks). Taichi's control-flow-graph pass (cfg_optimization: store
-# forwarding and dead-store elimination across the kernel's blocks) is off: on the 3D cube it took half the
-# compile time of an empty kernel cache (one thread 42 s -> 19 s), while the kernels it left ran within 2 %
-# of those without it (benchmarks/throughput.py). Results change in round-off only (1e-6 relative), and one
-# and several threads still agree to the bit.
-CPU_LOOPS = dict(make_cpu_multithreading_loop=False, cpu_block_dim_adaptive=False, default_cpu_block_dim=64,
-                 cfg_optimization=False)
+# where a loop says so (slabs, particle blocks). Taichi's control-flow-graph pass (cfg_optimization) stays on:
+# without it compiling took half the time, but Taichi 1.7 then miscompiled the Herschel-Bulkley return
+# mapping (spurious plastic work below yield, its flow equation solved to 1e-3 instead of 1e-5:
+# tests/test_materials_herschel_bulkley.py, tests/test_materials_plastic.py).
+CPU_LOOPS = dict(make_cpu_multithreading_loop=False, cpu_block_dim_adaptive=False, default_cpu_block_dim=64)
 # Taichi's offline-cache key holds cpu_max_num_threads, so every new thread count compiled every kernel again
 # (20-40 s per structure). The thread pool takes the requested count at init; after it, the compile config
 # carries this fixed value, which the compiled loops only use as an upper bound on the pool's threads (the
