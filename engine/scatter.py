@@ -12,8 +12,7 @@ slab-sorted index list `order`.
 `Scatter(solver)` holds the binning fields; `build(stencil_base, p2g_particle, particle_state)` compiles
 the re-binning kernel and returns the coloured P2G loop. Particles not yet binned (emitted since) are
 scattered with atomic adds; that loop is compiled only for scenes with emitters. With one thread the slabs
-run in one serial loop in the order of the two colours, so P2G is compiled once rather than once per colour
-(the cube's cold start: 13 s -> 9 s).
+run in one serial loop in the order of the two colours, so P2G is compiled once rather than once per colour.
 """
 
 
