@@ -18,6 +18,7 @@ import taichi as ti
 from . import runtime
 from .diagnostics import CHECK, CI, DI, DIAG, FRAME_BLOCK, N_CHECK, N_DIAG, FramePass
 from .emission import build_emit
+from .launch import fast
 from .material_dispatch import build_material_funcs
 from .materials import AUX_STATES, N_PARAMS
 from .scatter import Scatter, slab_budget, slab_width
@@ -115,11 +116,12 @@ class Solver:
         tr = build_transfer(self, mat.constitutive)
         colored = st.scatter == "colored"
         p2g_colored = self.scatter.build(tr.stencil_base, tr.p2g_particle, self.particle_state) if colored else None
-        self.substep, self.find_box = build_substep(self, tr, p2g_colored)
-        self.rebin = self.scatter.rebin if colored else None
+        substep, find_box = build_substep(self, tr, p2g_colored)
+        self.substep, self.find_box = fast(substep), fast(find_box)  # engine.launch: ~2 us a launch, not ~35
+        self.rebin = fast(self.scatter.rebin) if colored else None
         self.frame.build(mat)
-        self.frame_end, self.run_checks = self.frame.frame_end, self.frame.run_checks
-        self.worst_particle = self.frame.worst_particle
+        self.frame_end, self.run_checks = fast(self.frame.frame_end), fast(self.frame.run_checks)
+        self.worst_particle = fast(self.frame.worst_particle)
         self._build_state_kernels(mat)
         if st.emitters:
             self.emit = build_emit(self)
