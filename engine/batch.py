@@ -85,7 +85,7 @@ class Batch:
             for i in stepping:
                 pending[i].append((k, sims[i].t, sims[i].step_count, stats[i], sims[i]._injected))
             if any(len(pending[i]) == FRAME_BLOCK or k == n[i] or k % syncs[i] == 0 for i in stepping):
-                rows = self.solver.frame_buf.to_numpy()
+                rows = self.solver.frame.pull()
                 for i in stepping:
                     for event in self._drained(i, pending[i], rows[i]):
                         yield event

@@ -7,7 +7,10 @@ Sums are in f64 over fixed blocks of pool slots, reduced in block order: bit-ide
 thread count. Particles are named by their own index (`pid`), not by the slot the binning moved them to.
 """
 
+import numpy as np
 import taichi as ti
+
+from .launch import fast
 
 # Layout of the scalar diagnostics vector.
 DIAG = ("kinetic", "gravitational", "elastic", "plastic", "mass", "max_speed",
@@ -40,6 +43,7 @@ class FramePass:
         # diagnostics (n_diag_out), the check vector (N_CHECK) and the worst particle of the energy/CFL checks
         self.frame_width = self.n_diag_out + N_CHECK + 1
         self.frame_buf = ti.field(ti.f64, (W, FRAME_BLOCK + 1, self.frame_width))  # last row: scratch
+        self._host = np.zeros(self.frame_buf.shape, np.float64)  # where `rows` pulls frame_buf to
 
     def build(self, mat) -> None:  # noqa: C901 - the reductions of one frame
         """Compile frame_end, run_checks and worst_particle; `mat` holds the material functions."""
@@ -85,9 +89,7 @@ class FramePass:
                 dx = dxf[w]
                 p0 = sel.start(w)
                 gb = w * bpw + b  # this block's row of partial sums
-                acc = ti.Vector.zero(ti.f64, N_DIAG)
-                acc[DI["min_J"]] = 1e30
-                acc[DI["max_J"]] = -1e30
+                acc = ti.Vector.zero(ti.f64, N_DIAG)  # mass, momentum and the J range: from the parts below
                 acc_o = ti.Matrix.zero(ti.f64, n_obj, n_per)  # per object of the compiled bucket
                 ck = ti.Vector(CHECK_START, ti.f64)
                 for o in ti.static(range(n_obj)):
@@ -105,10 +107,7 @@ class FramePass:
                     acc[DI["elastic"]] += ti.cast(vol[p] * energy_density(p), ti.f64)
                     if ti.static(st.plastic):
                         acc[DI["plastic"]] += ti.cast(pw[p], ti.f64)
-                    acc[DI["mass"]] += m
                     acc[DI["max_speed"]] = ti.max(acc[DI["max_speed"]], vp.norm_sqr())  # root taken once, below
-                    for d in ti.static(range(dim)):
-                        acc[DI["px"] + d] += m * vp[d]
                     # angular momentum about the origin, with the affine spin term where the transfer carries
                     # it (APIC); PIC and FLIP particles hold no affine velocity, their C is only the G2P gradient
                     Bs = ti.Matrix.zero(ti.f64, dim, dim)
@@ -123,8 +122,6 @@ class FramePass:
                         acc[DI["lz"]] += Lp[2] + Bs[1, 0] - Bs[0, 1]
                     jw = det_of(p)  # in the working precision, for the checks; j in f64 for the sums
                     j = ti.cast(jw, ti.f64)
-                    acc[DI["min_J"]] = ti.min(acc[DI["min_J"]], j)
-                    acc[DI["max_J"]] = ti.max(acc[DI["max_J"]], j)
                     if (finite_particle(p) & finite(jw)) == 0:
                         ck[0] += 1.0
                         ck[1] = ti.min(ck[1], pid[p])
@@ -199,6 +196,15 @@ class FramePass:
                         else:
                             tot = ti.min(tot, part_ck[b, i])
                     frame_buf[w, row, n_out + CHECK_COLUMN[i]] = tot
+                # mass and momentum are the objects' (every particle belongs to one), and the J range that of
+                # the finite particles (a frame with any other fails): one sum per particle fewer each
+                for o in range(n_obj_f[w]):
+                    base = N_DIAG + o * n_per
+                    frame_buf[w, row, DI["mass"]] += frame_buf[w, row, base]
+                    for d in ti.static(range(dim)):
+                        frame_buf[w, row, DI["px"] + d] += frame_buf[w, row, base + 1 + dim + d]
+                frame_buf[w, row, DI["min_J"]] = frame_buf[w, row, n_out + CI["min_J"]]
+                frame_buf[w, row, DI["max_J"]] = frame_buf[w, row, n_out + CI["max_J"]]
                 if frame_buf[w, row, n_out + CI["j_particle"]] > 1e29:  # J range only reported with a J failure
                     frame_buf[w, row, n_out + CI["min_J"]] = 1e30
                     frame_buf[w, row, n_out + CI["max_J"]] = -1e30
@@ -314,4 +320,22 @@ class FramePass:
                     find_worst(w, ti.cast(io[w, 3], float))
                     frame_buf[w, row, worst_col] = check[w, CI["worst"]]
 
+        @ti.kernel
+        def copy_frames(out: ti.types.ndarray()):
+            """frame_buf into a host array of its shape (Taichi's to_numpy costs ~100 us a call here)."""
+            ti.loop_config(serialize=True)
+            for w, r, c in ti.ndrange(*frame_buf.shape):
+                out[w, r, c] = frame_buf[w, r, c]
+
         self.frame_end, self.run_checks, self.worst_particle = frame_end, run_checks, worst_particle
+        self._copy_frames = fast(copy_frames)
+
+    def pull(self) -> np.ndarray:
+        """frame_buf on the host, (worlds, FRAME_BLOCK + 1, frame_width): a copy of its own."""
+        self._copy_frames(self._host)
+        return self._host.copy()
+
+    def rows(self, w: int, start: int, stop: int) -> np.ndarray:
+        """Rows start:stop of world w's frame buffer, pulled from the device (a copy of its own)."""
+        self._copy_frames(self._host)
+        return self._host[w, start:stop].copy()

@@ -349,7 +349,7 @@ class Simulation:
         if not pending:
             return
         if rows is None:
-            rows = self.solver.frame_buf.to_numpy()[self.world]
+            rows = self.solver.frame.rows(self.world, 0, len(pending))
         n_out = self.solver.n_diag_out
         diags = self._unpack(rows[:len(pending), :n_out])
         block, pending[:] = list(pending), []
@@ -371,7 +371,7 @@ class Simulation:
         """Energies (J), mass (kg), momenta, max speed, and per-object centre of mass, velocity, bbox."""
         s = self.solver  # the frame-end kernel into its scratch row (its checks and worst particle unused)
         s.frame_end(FRAME_BLOCK, self._io.diagnostics)
-        return self._unpack(s.frame_buf.to_numpy()[self.world, FRAME_BLOCK:, :s.n_diag_out])[0]
+        return self._unpack(s.frame.rows(self.world, FRAME_BLOCK, FRAME_BLOCK + 1)[:, :s.n_diag_out])[0]
 
     def _unpack(self, bufs: np.ndarray) -> list[dict]:
         """One diagnostics dict per row of `bufs` (rows of the solver's diagnostics layout)."""

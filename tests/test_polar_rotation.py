@@ -119,3 +119,45 @@ def test_stiff_tiny_strain_stress_keeps_its_digits(dim, strain):
     assert new <= 1.25 * old, f"median relative error {new:.3g} against the SVD's {old:.3g}"
     if strain >= 1e-5:
         assert new < 0.01 * (1e-5 / strain)
+
+
+@cache
+def _strain_kernel(n: int):
+    from engine.materials.polar import corotated_strain2
+
+    F_in, out = ti.Matrix.field(2, 2, float, n), ti.field(float, n)
+
+    @ti.kernel
+    def run():
+        for i in range(n):
+            out[i] = corotated_strain2(F_in[i])
+
+    return run, F_in, out
+
+
+NEAR_IDENTITY = "near identity, strains 1e-6..1e-2"
+
+
+@pytest.mark.parametrize("case", [*sorted(CASES), NEAR_IDENTITY])
+def test_2d_corotated_strain_is_the_signed_singular_value_sum(case):
+    """sum (sigma_i - 1)^2 over the signed singular values (the 2D energy's closed form, no R, no branch)
+    against NumPy's f64 SVD of the same f32 F, inverted F included, to what an f32 F can hold: each entry of
+    order one carries ~6e-8, so sigma - 1 is known to ~1e-7 absolute (the form |F|^2 - 2 tr(R^T F) + 2 would
+    leave nothing but round-off below strains of 3e-4)."""
+    rng = np.random.default_rng(7)
+    if case == NEAR_IDENTITY:
+        F = np.eye(2) + rng.uniform(-1, 1, (400, 2, 2)) * np.logspace(-6, -2, 400)[:, None, None]
+    else:
+        lo, hi, flip = CASES[case]
+        F = deformations(rng, 2, 400, lo, hi, flip)
+    F = F.astype(np.float32).astype(np.float64)  # the f32 F the kernel sees
+    runtime.init()
+    run, F_in, out = _strain_kernel(len(F))
+    F_in.from_numpy(F.astype(np.float32))
+    run()
+    got = out.to_numpy().astype(np.float64)
+    sig = np.linalg.svd(F, compute_uv=False)
+    sig[:, -1] *= np.sign(np.linalg.det(F))  # the rotation variant: the smaller one negative when inverted
+    want = ((sig - 1.0) ** 2).sum(axis=1)
+    tol = 2e-6 * want + 1e-6 * np.sqrt(want) + 1e-13
+    assert np.all(np.abs(got - want) <= tol), np.max(np.abs(got - want) / tol)

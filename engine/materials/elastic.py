@@ -9,8 +9,8 @@ from typing import ClassVar
 
 import taichi as ti
 
-from .base import Elasticity, KindSpec, svd
-from .polar import rotation2, rotation_funcs
+from .base import Elasticity, KindSpec
+from .polar import corotated_strain2, rotation_funcs
 from .strain import LAM, MU, lame_wave_speed2, strain_funcs
 
 
@@ -42,19 +42,17 @@ def corotated_funcs(dim: int, viscous: bool) -> SimpleNamespace:
 
     @ti.func
     def energy(F, J, aux, prm):
-        """mu sum (sigma_i - 1)^2 + lam/2 (J - 1)^2, the first term as |F - R|^2 (R = U V^T, so F - R =
-        U (Sigma - I) V^T). F - R is formed first: |F|^2 - 2 tr(R^T F) + d cancels to nothing in f32 for a
-        stiff body's small strains."""
+        """mu sum (sigma_i - 1)^2 + lam/2 (J - 1)^2. The first term in 2D from F's two invariants of a
+        similarity (engine.materials.polar.corotated_strain2: no R, no branch, inverted F too); in 3D as
+        |F - R|^2 (R = U V^T, so F - R = U (Sigma - I) V^T), F - R formed first: |F|^2 - 2 tr(R^T F) + d
+        cancels to nothing in f32 for a stiff body's small strains."""
         Jf = F.determinant()
-        e = 0.0
-        if ti.static(dim == 2):  # the branches return the energy, not R: with R chosen between them
-            if Jf > 0:  # (rotation(F)) the frame pass of the 6,400-particle block drop took 0.23 ms, not 0.13
-                e = prm[MU] * (F - rotation2(F)).norm_sqr() + 0.5 * prm[LAM] * (Jf - 1.0) ** 2
-            else:
-                U, sig, V = svd(F)
-                e = s.corotated_psi(prm[MU], prm[LAM], sig, Jf)
+        strain = 0.0
+        if ti.static(dim == 2):  # the block drop's frame pass: 0.136 ms with R (and an SVD branch), 0.11 without
+            strain = corotated_strain2(F)
         else:
-            e = prm[MU] * (F - rotation(F)).norm_sqr() + 0.5 * prm[LAM] * (Jf - 1.0) ** 2
+            strain = (F - rotation(F)).norm_sqr()
+        e = prm[MU] * strain + 0.5 * prm[LAM] * (Jf - 1.0) ** 2
         return e
 
     return SimpleNamespace(update=update, energy=energy, wave_speed2=lame_wave_speed2)

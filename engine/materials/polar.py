@@ -62,6 +62,21 @@ def rotation2(F):
     return ti.Matrix([[c, -s], [s, c]])
 
 
+@ti.func
+def corotated_strain2(F):
+    """sum_i (sigma_i - 1)^2 over the signed singular values of a 2x2 F (the smaller one negative where
+    det F < 0, as the rotation-variant SVD has them): fixed corotation's |F - R|^2, for any F, without R.
+
+    F is a similarity plus an anti-similarity: with p = |(F00 + F11, F10 - F01)| and q = |(F00 - F11,
+    F10 + F01)|, sigma = (p + q) / 2 and (p - q) / 2, so the sum is ((p - 2)^2 + q^2) / 2. An f32 F of order
+    one holds each entry to ~6e-8, so sigma - 1 is known to about 1e-7 whichever way it is computed (|F - R|
+    as before, or p - 2 here); Taichi's fast math reassociates sums, so rearranging p - 2 gains nothing."""
+    a, b = F[0, 0] + F[1, 1], F[1, 0] - F[0, 1]
+    c, d = F[0, 0] - F[1, 1], F[1, 0] + F[0, 1]
+    pm2 = ti.sqrt(a * a + b * b) - 2.0
+    return 0.5 * (pm2 * pm2 + c * c + d * d)
+
+
 def rotation_funcs(dim: int):
     """`rotation(F)`: U V^T of F's rotation-variant SVD, by the cheapest exact route for F."""
     tol = change_tol()
