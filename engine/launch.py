@@ -21,7 +21,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-MAX_CONTEXTS = 16  # sets of arrays one kernel keeps a launch context for
+MAX_CONTEXTS = 8  # sets of arrays one kernel keeps a launch context for, the oldest dropped first
 
 
 class FastKernel:
@@ -65,8 +65,8 @@ class FastKernel:
         key = tuple(id(a) for a, k in zip(args, kinds, strict=True) if k == "array")
         entry = self._contexts.get(key)
         if entry is None:
-            if len(self._contexts) >= MAX_CONTEXTS:  # new arrays every call: nothing to keep
-                return self.kernel(*args)
+            if len(self._contexts) >= MAX_CONTEXTS:  # the arrays of a finished simulation: let them go
+                del self._contexts[next(iter(self._contexts))]
             self.kernel(*args)  # compiles (or loads) the kernel through Taichi, and runs this call
             self._prepare(key, args)
             return None

@@ -21,6 +21,7 @@ from .emission import build_emit
 from .launch import fast
 from .material_dispatch import build_material_funcs
 from .materials import AUX_STATES, N_PARAMS
+from .readout import ParticleGather
 from .scatter import Scatter, slab_budget, slab_width
 from .structure import Sizes, Structure, bucket, bucketed
 from .substep import build_substep
@@ -99,6 +100,7 @@ class Solver:
         self.frame = FramePass(self)  # per-frame diagnostics and checks (engine.diagnostics)
         self.frame_buf, self.check = self.frame.frame_buf, self.frame.check
         self.n_diag_out, self.frame_width = self.frame.n_diag_out, self.frame.frame_width
+        self.gather = ParticleGather(self)  # particle arrays in particle order for the host (engine.readout)
         self.scatter = Scatter(self)  # the binning of the lock-free scatter (engine.scatter)
         self.order, self.slab_start, self.n_binned = self.scatter.order, self.scatter.slab_start, self.scatter.n_binned
         self.n_slabs = self.scatter.n_slabs

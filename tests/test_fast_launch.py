@@ -58,3 +58,21 @@ def test_fast_matches_taichi_launches_and_falls_back_for_templates():
     t(7, f)
     t(7, f)
     assert acc[7] == 6.0
+
+
+def test_arrays_of_finished_runs_are_let_go_and_new_ones_still_launch_fast():
+    """Every simulation brings its own argument arrays: past MAX_CONTEXTS the oldest context goes, and the
+    calls with newer arrays keep taking the fast path (a fallback to Taichi's call for every later array
+    would cost a warm worker ~35 us a launch from its ninth point on)."""
+    from engine.launch import MAX_CONTEXTS
+
+    acc, add, _ = _kernels()
+    acc.fill(0.0)
+    quick = fast(add)
+    arrays = [np.full(2, float(k), np.float32) for k in range(MAX_CONTEXTS + 4)]
+    for a in arrays:
+        quick(0, 1.0, a)
+        quick(0, 1.0, a)
+    assert len(quick._contexts) == MAX_CONTEXTS
+    assert id(arrays[-1]) in {k[0] for k in quick._contexts}
+    assert acc[0] == sum(4.0 * k for k in range(MAX_CONTEXTS + 4))
