@@ -53,16 +53,17 @@ class Structure:
         return any(s.plastic for s in self.specs)
 
     @property
-    def uses_svd(self) -> bool:
-        return any(s.needs_svd for s in self.specs)
+    def costly_update(self) -> bool:
+        return any(s.costly_update for s in self.specs)
 
     @property
     def stress_pass(self) -> bool:
         """Whether the constitutive update runs in a pass of its own before P2G (engine.substep): in 3D with
-        an SVD, where it is the heaviest per-particle work and the coloured slabs of a compact body are too
-        few to share it (the 15,625-particle cube: 1.52x at 2 threads); fused into P2G otherwise, where the
-        extra pass costs more than it frees (2D block drop 0.85x, 3D water 0.80-0.89x, measured)."""
-        return self.dim == 3 and self.uses_svd
+        a costly constitutive update (an SVD or a polar iteration), where it is the heaviest per-particle
+        work and the coloured slabs of a compact body are too few to share it (the 15,625-particle cube:
+        1.52x at 2 threads); fused into P2G otherwise, where the extra pass costs more than it frees (2D
+        block drop 0.85x, 3D water 0.80-0.89x, measured)."""
+        return self.dim == 3 and self.costly_update
 
 
 @dataclass(frozen=True)

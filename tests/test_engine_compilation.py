@@ -6,7 +6,7 @@ bumped each time an SVD is traced into a kernel being compiled.
 
 import numpy as np
 
-from engine import Domain, Elastic, ParticleSet, Simulation, Water, compiled_kernel_count
+from engine import Domain, Elastic, ParticleSet, Simulation, Snow, Water, compiled_kernel_count
 from engine.constitutive import SVD_TRACE_COUNT
 
 
@@ -29,8 +29,16 @@ def test_water_only_scene_compiles_no_svd():
     run(Water(), n=13, n_grid=24)  # sizes unused elsewhere: a fresh solver is compiled
     assert compiled_kernel_count() > before_kernels  # kernels really were compiled ...
     assert SVD_TRACE_COUNT["n"] == before_svd  # ... and none of them contains an SVD
-    run(Elastic(E=1e4), n=13, n_grid=24)  # control: the corotated solid needs one
+    run(Snow(E=1e4), n=13, n_grid=24)  # control: snow's return mapping needs one
     assert SVD_TRACE_COUNT["n"] > before_svd
+
+
+def test_corotated_solid_compiles_no_svd():
+    """A 2D fixed-corotated solid takes its rotation from a closed form, for any F, and its energy from
+    two invariants: no SVD anywhere in its kernels (engine.materials.polar)."""
+    before = SVD_TRACE_COUNT["n"]
+    run(Elastic(E=1e4), n=13, n_grid=26)
+    assert SVD_TRACE_COUNT["n"] == before
 
 
 def test_second_scene_with_another_E_compiles_nothing_new():

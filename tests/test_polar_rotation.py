@@ -1,6 +1,7 @@
 """The fixed-corotated rotation R = U V^T without an SVD (engine.materials.polar): the closed form in 2D and
 Newton's polar iteration in 3D agree with the rotation-variant SVD's U V^T, computed in f64 by NumPy, to
-f32 round-off over small strains, large stretches and near-collapse, and are Taichi's SVD for an inverted F;
+f32 round-off over small strains, large stretches, near-collapse and inverted F (the fallback, one-sided
+Jacobi, included) and stay rotations for degenerate ones;
 and the corotated stress of a stiff body's tiny strain keeps its digits."""
 
 from functools import cache
@@ -80,18 +81,42 @@ def test_rotation_is_the_svd_rotation(dim, case):
     lo, hi, flip = CASES[case]
     F = deformations(np.random.default_rng(3 + dim), dim, 512, lo, hi, flip)
     R, R_svd, _ = evaluate(F)
-    if flip:  # inverted: the SVD itself, as before (its sign convention is Taichi's)
-        np.testing.assert_allclose(R, R_svd, atol=1e-6)
-        return
     ref = svd_rotation(F)
     err = np.abs(R - ref).max(axis=(1, 2))
-    # a rotation is determined to the precision of F over the gap between singular values (near collapse,
-    # the SVD's own f32 rotation errs as much)
-    tol = 3e-5 if case != "near collapse" else 5e-4
+    # a rotation is determined to the precision of F over the gap between singular values, here the smallest
+    # sigma_i + sigma_j (signed: an inverted F near sigma_1 = -sigma_3 leaves it ill-determined)
+    sig = np.linalg.svd(F, compute_uv=False)
+    sig[:, -1] *= np.sign(np.linalg.det(F))
+    gap = np.min([sig[:, i] + sig[:, j] for i in range(dim) for j in range(i + 1, dim)], axis=0)
+    worst = (err * gap).argmax()
+    assert (err * gap).max() < 2e-6, f"{case}: |R - U V^T| = {err[worst]:.3g} at gap {gap[worst]:.3g}, F = {F[worst]}"
+    tol = 3e-5 if case not in ("near collapse", "inverted") else 5e-4
     assert err.max() < tol, f"{case}: worst |R - U V^T| = {err.max():.3g} at F = {F[err.argmax()]}"
     np.testing.assert_allclose(np.einsum("kij,kil->kjl", R, R), np.broadcast_to(np.eye(dim), R.shape),
-                               atol=3 * tol)
+                               atol=3e-5)
     assert (np.linalg.det(R) > 0).all()
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_rotation_of_a_degenerate_f_is_still_the_nearest_rotation(dim):
+    """F = 0, rank one, rank two and det F ~ 1e-9 (collapsed particles): R is a finite rotation, and one
+    nearest F (tr(R^T F) as large as U V^T's), never NaN."""
+    rng = np.random.default_rng(5)
+    Fs = [np.zeros((dim, dim))]
+    for rank in range(1, dim + 1):
+        for _ in range(20):
+            sig = np.zeros(dim)
+            sig[:rank] = rng.uniform(0.3, 2.0, rank)
+            if rank == dim:
+                sig[-1] = 1e-9 * rng.choice([-1, 1])
+            Fs.append(rotations(rng, dim, 1)[0] @ np.diag(sig) @ rotations(rng, dim, 1)[0])
+    F = np.array(Fs)
+    R, _, _ = evaluate(F)
+    assert np.isfinite(R).all()
+    np.testing.assert_allclose(np.einsum("kij,kil->kjl", R, R), np.broadcast_to(np.eye(dim), R.shape), atol=3e-6)
+    assert (np.linalg.det(R) > 0).all()
+    best = np.einsum("kij,kij->k", svd_rotation(F), F)
+    assert (np.einsum("kij,kij->k", R, F) >= best - 1e-5).all()
 
 
 @pytest.mark.parametrize("dim", [2, 3])

@@ -133,5 +133,5 @@ class KindSpec:
     aux: str | None = None  # name of a per-particle scalar state (hardening variable), if any
     aux_init: float = 0.0  # its value at birth
     aux_long_name: str = ""
-    needs_svd: bool = False
+    costly_update: bool = False  # an SVD or a polar iteration per particle: in 3D it gets a stress pass of its own
     plastic: bool = False

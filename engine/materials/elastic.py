@@ -79,7 +79,7 @@ def neo_hookean_funcs(dim: int, viscous: bool) -> SimpleNamespace:
 
 KINDS = (
     KindSpec(id=1, name="COROTATED", label="elastic", flag="elastic_corotated", color="#ff8800", material=Elastic,
-             funcs=corotated_funcs, needs_svd=True),
+             funcs=corotated_funcs, costly_update=True),
     KindSpec(id=2, name="NEO_HOOKEAN", label="elastic", flag="elastic_neo_hookean", color="#ffb347",
              material=Elastic, funcs=neo_hookean_funcs),
 )

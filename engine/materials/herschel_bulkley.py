@@ -129,4 +129,4 @@ def funcs(dim: int, viscous: bool) -> SimpleNamespace:
 
 
 KINDS = (KindSpec(id=5, name="HERSCHEL_BULKLEY", label="viscoplastic", flag="herschel_bulkley", color="#f4f7f2",
-                  material=HerschelBulkley, funcs=funcs, needs_svd=True, plastic=True),)
+                  material=HerschelBulkley, funcs=funcs, costly_update=True, plastic=True),)

@@ -1,16 +1,22 @@
 """The rotation of the polar decomposition F = R S, without an SVD where it is not needed.
 
-Fixed-corotated elasticity needs only R = U V^T, not the singular values. For an uninverted F:
-- in 2D, R is the rotation by the angle of (F00 + F11, F10 - F01), exactly;
+Fixed-corotated elasticity needs only R = U V^T of the rotation-variant SVD (U, V proper rotations, the
+smallest singular value negative for an inverted F), not the singular values. That R is the rotation
+nearest F, the one that maximises tr(R^T F) (orthogonal Procrustes over rotations), which gives it without
+an SVD:
+- in 2D, R is the rotation by the angle of (F00 + F11, F10 - F01), exactly, for any F (inverted included:
+  tr(R^T F) is a cos t + b sin t there too);
 - in 3D, Newton's iteration for the orthogonal polar factor (Higham 1986), X <- (X + X^-T) / 2 from X = F,
   converges quadratically to R (for F = R (I + e), the error e goes to about e^2 / 2 per step: three steps
   at 10 % strain, five or six for a threefold stretch). X^-T is the cofactor matrix over det X (three
   cross products), so a step costs about 60 flops against some 1,500 for Taichi's 3x3 SVD. The iteration
   stops after the step whose change |X_new - X|^2 is below change_tol() (the error left is about its
   square, under the working precision).
-An inverted F (det F <= 0; in 3D also a nearly degenerate one, det F <= MIN_DET) or one that has not
-converged after MAX_STEPS falls back to the SVD (rotation variant, as before), so the result is U V^T in
-every case.
+An inverted or nearly degenerate 3D F (det F <= MIN_DET) or one that has not converged after MAX_STEPS
+falls back to Taichi's SVD (rotation variant), so the result is U V^T in every case. (A one-sided Jacobi
+fallback was tried in its place: as exact, but slower to compile than Taichi's SVD, 0.52 s against 0.38 s
+for a kernel of nothing else.) Taichi's 2D SVD is not used at all: for some inverted F it returned a U V^T
+other than the rotation variant's (|R - U V^T| = 2), which the closed form gets right.
 """
 
 import taichi as ti
@@ -55,7 +61,8 @@ def newton_polar3(F, tol: ti.template()):
 
 @ti.func
 def rotation2(F):
-    """The rotation of a 2x2 F with det F > 0 (then (a, b) below is not zero): the angle of (a, b)."""
+    """The rotation nearest a 2x2 F, U V^T of its rotation-variant SVD (inverted F too): the angle of (a, b)
+    below, which must not both be zero."""
     a, b = F[0, 0] + F[1, 1], F[1, 0] - F[0, 1]
     n = ti.sqrt(a * a + b * b)
     c, s = a / n, b / n
@@ -85,11 +92,8 @@ def rotation_funcs(dim: int):
     def rotation(F):
         R = ti.Matrix.identity(float, dim)
         if ti.static(dim == 2):
-            if F.determinant() > 0:
+            if F[0, 0] + F[1, 1] != 0 or F[1, 0] - F[0, 1] != 0:  # else every rotation is as near: I
                 R = rotation2(F)
-            else:
-                U, sig, V = svd(F)
-                R = U @ V.transpose()
         else:
             ok = 0
             if F.determinant() > MIN_DET:

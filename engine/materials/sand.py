@@ -69,4 +69,4 @@ def funcs(dim: int, viscous: bool) -> SimpleNamespace:
 
 
 KINDS = (KindSpec(id=4, name="SAND", label="sand", flag="sand", color="#d9b26f", material=Sand, funcs=funcs,
-                  needs_svd=True, plastic=True),)
+                  costly_update=True, plastic=True),)

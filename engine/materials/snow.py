@@ -92,4 +92,4 @@ def funcs(dim: int, viscous: bool) -> SimpleNamespace:
 
 
 KINDS = (KindSpec(id=3, name="SNOW", label="snow", flag="snow", color="#eef2ff", material=Snow, funcs=funcs,
-                  aux="Jp", aux_init=1.0, aux_long_name="plastic volume ratio", needs_svd=True, plastic=True),)
+                  aux="Jp", aux_init=1.0, aux_long_name="plastic volume ratio", costly_update=True, plastic=True),)

@@ -75,4 +75,4 @@ def funcs(dim: int, viscous: bool) -> SimpleNamespace:
 
 KINDS = (KindSpec(id=6, name="VON_MISES", label="metal", flag="von_mises", color="#9aa4b1", material=VonMises,
                   funcs=funcs, aux="eps_p", aux_init=0.0, aux_long_name="equivalent plastic strain",
-                  needs_svd=True, plastic=True),)
+                  costly_update=True, plastic=True),)
