@@ -22,6 +22,8 @@ CI = {k: i for i, k in enumerate(CHECK)}
 N_DIAG, N_CHECK = len(DIAG), len(CHECK)
 # the check columns the frame pass reduces per block: counts summed, first particles and min J minimised
 CHECK_PARTS = ("nan", "nan_particle", "j_particle", "outside", "outside_particle", "min_J", "max_J")
+# the diagnostics the frame pass takes from the per-object sums (mass, momentum) and the checks (J range)
+FROM_PARTS = tuple(DI[k] for k in ("mass", "px", "py", "pz", "min_J", "max_J"))
 DIAG_BLOCK = 256  # particles per partial sum of the diagnostics (fixed: sums independent of threads)
 FRAME_BLOCK = 64  # frames whose results stay on the device between two pulls
 
@@ -158,34 +160,31 @@ class FramePass:
                 w = sel.selected[kw]
                 nb = (n_active[w] + DIAG_BLOCK - 1) // DIAG_BLOCK
                 g0 = w * bpw
-                for i in range(N_DIAG):  # partials in block order
-                    tot = ti.cast(0.0, ti.f64)
-                    if i == DI["min_J"]:
-                        tot = 1e30
-                    elif i == DI["max_J"]:
-                        tot = -1e30
-                    for b in range(g0, g0 + nb):
-                        if i == DI["min_J"]:
-                            tot = ti.min(tot, part[b, i])
-                        elif i == DI["max_J"] or i == DI["max_speed"]:
-                            tot = ti.max(tot, part[b, i])
-                        else:
-                            tot += part[b, i]
-                    if i == DI["max_speed"]:
-                        tot = ti.sqrt(tot)
-                    frame_buf[w, row, i] = tot
-                for o, k in ti.ndrange(n_obj_f[w], n_per):
-                    tot = ti.cast(0.0, ti.f64)
-                    if k >= 1 + 2 * dim:
-                        tot = ti.select(k >= 1 + 3 * dim, -1e30, 1e30)
-                    for b in range(g0, g0 + nb):
-                        if k >= 1 + 3 * dim:
-                            tot = ti.max(tot, part_obj[b, o, k])
-                        elif k >= 1 + 2 * dim:
-                            tot = ti.min(tot, part_obj[b, o, k])
-                        else:
-                            tot += part_obj[b, o, k]
-                    frame_buf[w, row, N_DIAG + o * n_per + k] = tot
+                for i in ti.static(range(N_DIAG)):  # partials in block order (mass, momentum, J range: below)
+                    if ti.static(i not in FROM_PARTS):
+                        tot = ti.cast(0.0, ti.f64)
+                        for b in range(g0, g0 + nb):
+                            if ti.static(i == DI["max_speed"]):
+                                tot = ti.max(tot, part[b, i])
+                            else:
+                                tot += part[b, i]
+                        if ti.static(i == DI["max_speed"]):
+                            tot = ti.sqrt(tot)
+                        frame_buf[w, row, i] = tot
+                    else:
+                        frame_buf[w, row, i] = 0.0
+                for o in range(n_obj_f[w]):
+                    for k in ti.static(range(n_per)):  # mass, m x, m v summed; the box's min and max
+                        tot = ti.cast(ti.static(0.0 if k < 1 + 2 * dim else 1e30 if k < 1 + 3 * dim else -1e30),
+                                      ti.f64)
+                        for b in range(g0, g0 + nb):
+                            if ti.static(k >= 1 + 3 * dim):
+                                tot = ti.max(tot, part_obj[b, o, k])
+                            elif ti.static(k >= 1 + 2 * dim):
+                                tot = ti.min(tot, part_obj[b, o, k])
+                            else:
+                                tot += part_obj[b, o, k]
+                        frame_buf[w, row, N_DIAG + o * n_per + k] = tot
                 for i in ti.static(range(len(CHECK_PARTS))):
                     tot = ti.cast(ti.static(CHECK_START[i]), ti.f64)
                     for b in range(g0, g0 + nb):

@@ -7,7 +7,8 @@ substep of the 6,400-particle block drop is about 0.45 ms of kernel work, and ev
 The engine's hot kernels are always called with the same few long-lived NumPy arrays (engine.worlds'
 `WorldArgs`) and some scalars, so `fast(kernel)` keeps one launch context per set of arrays, made by the
 first call through Taichi (which compiles the kernel), and afterwards only sets the scalar arguments and
-launches the compiled kernel: about 2 us (`benchmarks/loop_cost.py --launch`).
+launches the compiled kernel: 3.3 us against 37 us for a kernel of an int and an array
+(`benchmarks/loop_cost.py`).
 
 Only positional int, float and NumPy-array arguments take the fast path; anything else (templates, vectors,
 keyword arguments, a non-contiguous array) goes through Taichi's own call. The fast path reads Taichi's
@@ -40,12 +41,16 @@ class FastKernel:
         """'int', 'float' or 'array' per argument; None when some argument cannot take the fast path."""
         if self._primal is None:
             return None
-        from taichi.lang.util import cook_dtype
-        from taichi.types import ndarray_type, primitive_types
-        from taichi.types.utils import is_signed
+        try:
+            from taichi.lang.util import cook_dtype
+            from taichi.types import ndarray_type, primitive_types
+            from taichi.types.utils import is_signed
 
+            arguments = self._primal.arguments
+        except (ImportError, AttributeError):  # another Taichi than the pinned one: its own call
+            return None
         kinds = []
-        for arg in self._primal.arguments:
+        for arg in arguments:
             a = arg.annotation
             if id(a) in primitive_types.integer_type_ids and is_signed(cook_dtype(a)):
                 kinds.append("int")
@@ -68,7 +73,10 @@ class FastKernel:
             if len(self._contexts) >= MAX_CONTEXTS:  # the arrays of a finished simulation: let them go
                 del self._contexts[next(iter(self._contexts))]
             self.kernel(*args)  # compiles (or loads) the kernel through Taichi, and runs this call
-            self._prepare(key, args)
+            try:
+                self._prepare(key, args)
+            except (AttributeError, KeyError, TypeError):  # Taichi's internals not as pinned: its own call
+                self._kinds = None
             return None
         ctx, compiled, prog, setters, arrays = entry
         if ctx is None:  # a device that rewrites the context's array addresses: a fresh context per call
