@@ -186,3 +186,35 @@ def test_2d_corotated_strain_is_the_signed_singular_value_sum(case):
     want = ((sig - 1.0) ** 2).sum(axis=1)
     tol = 2e-6 * want + 1e-6 * np.sqrt(want) + 1e-13
     assert np.all(np.abs(got - want) <= tol), np.max(np.abs(got - want) / tol)
+
+
+@cache
+def _strain3_kernel(n: int):
+    from engine.materials.polar import corotated_strain3
+
+    F_in, out = ti.Matrix.field(3, 3, float, n), ti.field(float, n)
+
+    @ti.kernel
+    def run():
+        for i in range(n):
+            out[i] = corotated_strain3(F_in[i])
+
+    return run, F_in, out
+
+
+@pytest.mark.parametrize("case", ["inverted", "near collapse", "large stretch", "moderate"])
+def test_3d_corotated_strain_without_newton_is_the_signed_singular_value_sum(case):
+    """The frame pass's 3D energy where Newton's iteration does not take F (inverted, collapsing, not
+    converged): sum (sigma_i - 1)^2 from the eigenvalues of F^T F in closed form, against NumPy's signed
+    singular values, to 5e-5 relative (f32, strains of order one)."""
+    lo, hi, flip = CASES[case]
+    F = deformations(np.random.default_rng(9), 3, 512, lo, hi, flip).astype(np.float32).astype(np.float64)
+    runtime.init()
+    run, F_in, out = _strain3_kernel(len(F))
+    F_in.from_numpy(F.astype(np.float32))
+    run()
+    got = out.to_numpy().astype(np.float64)
+    sig = np.linalg.svd(F, compute_uv=False)
+    sig[:, -1] *= np.sign(np.linalg.det(F))
+    want = ((sig - 1.0) ** 2).sum(axis=1)
+    assert np.max(np.abs(got - want) / want) < 5e-5

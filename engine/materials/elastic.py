@@ -10,7 +10,7 @@ from typing import ClassVar
 import taichi as ti
 
 from .base import Elasticity, KindSpec
-from .polar import corotated_strain2, rotation_funcs
+from .polar import MIN_DET, change_tol, corotated_strain2, corotated_strain3, newton_polar3, rotation_funcs
 from .strain import LAM, MU, lame_wave_speed2, strain_funcs
 
 
@@ -35,6 +35,7 @@ class Elastic(Elasticity):
 def corotated_funcs(dim: int, viscous: bool) -> SimpleNamespace:
     s = strain_funcs(dim)
     rotation = rotation_funcs(dim)  # R = U V^T, by an SVD only where F is inverted (engine.materials.polar)
+    tol = change_tol()
 
     @ti.func
     def update(F, J, aux, C, prm, dt):
@@ -44,14 +45,22 @@ def corotated_funcs(dim: int, viscous: bool) -> SimpleNamespace:
     def energy(F, J, aux, prm):
         """mu sum (sigma_i - 1)^2 + lam/2 (J - 1)^2. The first term in 2D from F's two invariants of a
         similarity (engine.materials.polar.corotated_strain2: no R, no branch, inverted F too); in 3D as
-        |F - R|^2 (R = U V^T, so F - R = U (Sigma - I) V^T), F - R formed first: |F|^2 - 2 tr(R^T F) + d
-        cancels to nothing in f32 for a stiff body's small strains."""
+        |F - R|^2 with Newton's R (R = U V^T, so F - R = U (Sigma - I) V^T), F - R formed first:
+        |F|^2 - 2 tr(R^T F) + d cancels to nothing in f32 for a stiff body's small strains. Where Newton does
+        not take F (inverted, collapsing, not converged: large strains) the eigenvalues of F^T F in closed
+        form (corotated_strain3), so the frame pass compiles no SVD (cube: 2.75 -> 1.8 s of compiling)."""
         Jf = F.determinant()
         strain = 0.0
         if ti.static(dim == 2):  # the block drop's frame pass: 0.136 ms with R (and an SVD branch), 0.11 without
             strain = corotated_strain2(F)
-        else:
-            strain = (F - rotation(F)).norm_sqr()
+        else:  # Newton's R where it converges, else the closed form: no SVD in the frame pass
+            R, ok = ti.Matrix.identity(float, dim), 0
+            if Jf > MIN_DET:
+                R, ok = newton_polar3(F, tol)
+            if ok:
+                strain = (F - R).norm_sqr()
+            else:
+                strain = corotated_strain3(F)
         e = prm[MU] * strain + 0.5 * prm[LAM] * (Jf - 1.0) ** 2
         return e
 

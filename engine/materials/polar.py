@@ -84,6 +84,30 @@ def corotated_strain2(F):
     return 0.5 * (pm2 * pm2 + c * c + d * d)
 
 
+@ti.func
+def corotated_strain3(F):
+    """sum_i (sigma_i - 1)^2 over the signed singular values of a 3x3 F (the smallest negative where
+    det F < 0), from the eigenvalues of F^T F in closed form (Cardano's trigonometric form): no SVD. For the
+    frame pass's energy of the particles Newton's iteration does not take (det F <= MIN_DET or not
+    converged: large strains, where the form's f32 round-off, ~1e-7 of the largest eigenvalue, is far
+    below the strain)."""
+    A = F.transpose() @ F
+    q = A.trace() / 3.0
+    B = A - q * ti.Matrix.identity(float, 3)
+    p = ti.sqrt(B.norm_sqr() / 6.0)
+    lam = ti.Vector([q, q, q])
+    if p > 1e-12 * ti.max(q, 1e-30):
+        r = ti.max(-1.0, ti.min(1.0, (B / p).determinant() / 2.0))
+        phi = ti.acos(r) / 3.0
+        l1 = q + 2.0 * p * ti.cos(phi)
+        l3 = q + 2.0 * p * ti.cos(phi + 2.0943951023931953)  # 2 pi / 3
+        lam = ti.Vector([l1, 3.0 * q - l1 - l3, l3])
+    sig = ti.sqrt(ti.max(lam, 0.0))
+    if F.determinant() < 0:
+        sig[2] = -sig[2]
+    return ((sig - 1.0) ** 2).sum()
+
+
 def rotation_funcs(dim: int):
     """`rotation(F)`: U V^T of F's rotation-variant SVD, by the cheapest exact route for F."""
     tol = change_tol()
