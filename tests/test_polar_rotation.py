@@ -147,17 +147,30 @@ def test_stiff_tiny_strain_stress_keeps_its_digits(dim, strain):
 
 
 @cache
-def _strain_kernel(n: int):
-    from engine.materials.polar import corotated_strain2
+def _strain_kernel(dim: int, n: int):
+    """The corotated strain sum of dim (engine.materials.polar: 2D closed form, 3D from F^T F)."""
+    from engine.materials.polar import corotated_strain2, corotated_strain3
 
-    F_in, out = ti.Matrix.field(2, 2, float, n), ti.field(float, n)
+    strain = corotated_strain2 if dim == 2 else corotated_strain3
+    F_in, out = ti.Matrix.field(dim, dim, float, n), ti.field(float, n)
 
     @ti.kernel
     def run():
         for i in range(n):
-            out[i] = corotated_strain2(F_in[i])
+            out[i] = strain(F_in[i])
 
     return run, F_in, out
+
+
+def strain_sums(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(the kernel's strain sum of each f32 F, NumPy's sum (sigma_i - 1)^2 over the signed singular values)."""
+    runtime.init()
+    run, F_in, out = _strain_kernel(F.shape[1], len(F))
+    F_in.from_numpy(F.astype(np.float32))
+    run()
+    sig = np.linalg.svd(F, compute_uv=False)
+    sig[:, -1] *= np.sign(np.linalg.det(F))  # the rotation variant: the smallest one negative when inverted
+    return out.to_numpy().astype(np.float64), ((sig - 1.0) ** 2).sum(axis=1)
 
 
 NEAR_IDENTITY = "near identity, strains 1e-6..1e-2"
@@ -175,31 +188,9 @@ def test_2d_corotated_strain_is_the_signed_singular_value_sum(case):
     else:
         lo, hi, flip = CASES[case]
         F = deformations(rng, 2, 400, lo, hi, flip)
-    F = F.astype(np.float32).astype(np.float64)  # the f32 F the kernel sees
-    runtime.init()
-    run, F_in, out = _strain_kernel(len(F))
-    F_in.from_numpy(F.astype(np.float32))
-    run()
-    got = out.to_numpy().astype(np.float64)
-    sig = np.linalg.svd(F, compute_uv=False)
-    sig[:, -1] *= np.sign(np.linalg.det(F))  # the rotation variant: the smaller one negative when inverted
-    want = ((sig - 1.0) ** 2).sum(axis=1)
+    got, want = strain_sums(F.astype(np.float32).astype(np.float64))  # the f32 F the kernel sees
     tol = 2e-6 * want + 1e-6 * np.sqrt(want) + 1e-13
     assert np.all(np.abs(got - want) <= tol), np.max(np.abs(got - want) / tol)
-
-
-@cache
-def _strain3_kernel(n: int):
-    from engine.materials.polar import corotated_strain3
-
-    F_in, out = ti.Matrix.field(3, 3, float, n), ti.field(float, n)
-
-    @ti.kernel
-    def run():
-        for i in range(n):
-            out[i] = corotated_strain3(F_in[i])
-
-    return run, F_in, out
 
 
 @pytest.mark.parametrize("case", ["inverted", "near collapse", "large stretch", "moderate"])
@@ -208,13 +199,6 @@ def test_3d_corotated_strain_without_newton_is_the_signed_singular_value_sum(cas
     converged): sum (sigma_i - 1)^2 from the eigenvalues of F^T F in closed form, against NumPy's signed
     singular values, to 5e-5 relative (f32, strains of order one)."""
     lo, hi, flip = CASES[case]
-    F = deformations(np.random.default_rng(9), 3, 512, lo, hi, flip).astype(np.float32).astype(np.float64)
-    runtime.init()
-    run, F_in, out = _strain3_kernel(len(F))
-    F_in.from_numpy(F.astype(np.float32))
-    run()
-    got = out.to_numpy().astype(np.float64)
-    sig = np.linalg.svd(F, compute_uv=False)
-    sig[:, -1] *= np.sign(np.linalg.det(F))
-    want = ((sig - 1.0) ** 2).sum(axis=1)
+    got, want = strain_sums(deformations(np.random.default_rng(9), 3, 512, lo, hi, flip).astype(np.float32)
+                            .astype(np.float64))
     assert np.max(np.abs(got - want) / want) < 5e-5
