@@ -91,10 +91,16 @@ def init(arch: str = "cpu", threads: int | None = None, precision: str = "f32", 
         raise ValueError(f"arch: must be 'cpu', 'cuda', 'gpu', 'vulkan' or 'metal', got {arch!r}")
     if offline_cache:
         clear_stale_cache_lock()
+    from engine import cpu_pool
+
+    before = cpu_pool.thread_ids()
     ti.init(**kwargs)
+    started = cpu_pool.thread_ids() - before
+    _STATE.update(want, threads=threads or os.cpu_count(), arch=arch, pinned_cpus=[])
     if arch == "cpu":
         impl_runtime().prog.config().cpu_max_num_threads = CACHE_THREADS
-    _STATE.update(want, threads=threads or os.cpu_count(), arch=arch)
+        if _STATE["threads"] > 1 and os.environ.get("MPM_PIN_THREADS", "1") != "0":
+            _STATE["pinned_cpus"] = cpu_pool.pin_pool_threads(_STATE["threads"], started)
     return dict(_STATE)
 
 

@@ -1,0 +1,108 @@
+"""Taichi's CPU thread pool with one pool thread per core.
+
+Taichi runs a parallel loop by waking its pool threads, which take the loop's tasks in turn. On Linux the
+scheduler puts a woken thread on the core of the thread that woke it when that looks cheaper than a move
+(wake-affine), so the second pool thread often queues behind the first on one core and joins the loop
+late or not at all, while the other core idles: measured on the 2-core machine (`benchmarks/loop_cost.py
+--pool`), a loop of 64 tasks of 4 us ran 1.03x faster on two threads than on one, and the second thread
+joined it in none of 20 launches; with each pool thread pinned to a core of its own it joined after the
+first task every time and the loop ran 1.83x faster (64 tasks of 15 / 56 us: 1.33 / 1.38x unpinned,
+1.95 / 1.98x pinned). A substep is a chain of such short loops (0.1-0.5 ms each).
+
+`pin_pool_threads(n, started)` finds the pool's n threads among the threads `started` (those that
+`ti.init` created) by giving them a rendezvous: n tasks that each wait for all n to have begun, so each
+pool thread holds one task, and the threads that ran are the pool's. Each is then bound to one core of
+the process's allowed set (`os.sched_getaffinity`), in turn. Pinning changes where the threads run, not
+what they compute: the loops' results do not depend on which thread takes which task.
+"""
+
+import os
+
+import taichi as ti
+
+RENDEZVOUS_SPINS = 20_000_000  # a task gives up waiting for the others after this many polls (~0.1-0.4 s)
+
+
+def thread_ids() -> set[int]:
+    """The ids of this process's threads (empty where /proc is not there)."""
+    try:
+        return {int(t) for t in os.listdir("/proc/self/task")}
+    except OSError:
+        return set()
+
+
+def _cpu_time_ns(tid: int) -> int:
+    """Nanoseconds thread `tid` has run (the scheduler's own count; -1 if unreadable)."""
+    try:
+        with open(f"/proc/self/task/{tid}/schedstat") as f:
+            return int(f.read().split()[0])
+    except (OSError, ValueError, IndexError):
+        return -1
+
+
+_rendezvous = {}
+POOL: list[int] = []  # the pool threads found by the last pin_pool_threads
+
+
+def _rendezvous_kernel():
+    """A kernel of n tasks (n given per call) that each count themselves in and wait for the others."""
+    if "kernel" not in _rendezvous:
+        arrived = ti.field(ti.i32, ())
+        gave_up = ti.field(ti.i32, ())
+
+        @ti.kernel
+        def rendezvous(n: ti.i32):
+            arrived[None] = 0
+            gave_up[None] = 0
+            ti.loop_config(block_dim=1)
+            for i in range(n):
+                ti.atomic_add(arrived[None], 1)
+                k = 0
+                while ti.atomic_add(arrived[None], 0) < n and k < RENDEZVOUS_SPINS:  # an atomic read
+                    k += 1
+                if k >= RENDEZVOUS_SPINS:
+                    ti.atomic_add(gave_up[None], 1)
+
+        _rendezvous.update(kernel=rendezvous, gave_up=gave_up)
+    return _rendezvous["kernel"], _rendezvous["gave_up"]
+
+
+def find_pool_threads(n: int, started: set[int]) -> list[int]:
+    """The n pool threads among `started`, or [] when they cannot be told apart."""
+    if n < 2 or len(started) < n:
+        return []
+    kernel, gave_up = _rendezvous_kernel()
+    kernel(1)  # compiled (or loaded) first: compiling runs on threads of `started` too
+    ti.sync()
+    before = {t: _cpu_time_ns(t) for t in started}
+    kernel(n)
+    ti.sync()
+    if gave_up[None]:
+        return []
+    ran = {t: _cpu_time_ns(t) - before[t] for t in started if before[t] >= 0}
+    busiest = sorted(ran, key=ran.get, reverse=True)
+    if len(busiest) < n or ran[busiest[n - 1]] <= 0:
+        return []
+    if len(busiest) > n and ran[busiest[n]] > 0.5 * ran[busiest[n - 1]]:
+        return []  # another thread ran about as long: not clear which are the pool's
+    return sorted(busiest[:n])
+
+
+def pin_pool_threads(n: int, started: set[int]) -> list[int]:
+    """Bind each of the pool's n threads to a core of its own; the cores used, in order ([] if not pinned)."""
+    if not hasattr(os, "sched_setaffinity"):
+        return []
+    cpus = sorted(os.sched_getaffinity(0))
+    if len(cpus) < 2:
+        return []
+    pool = find_pool_threads(n, started)
+    POOL[:] = pool
+    used = []
+    for k, tid in enumerate(pool):
+        cpu = cpus[k % len(cpus)]
+        try:
+            os.sched_setaffinity(tid, {cpu})
+        except OSError:
+            return []
+        used.append(cpu)
+    return used
