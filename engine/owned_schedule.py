@@ -1,19 +1,27 @@
-"""The CPU substep's loops with each pool thread owning a run of slabs (one world, several threads).
+"""The CPU substep of one world on several threads: one parallel loop, each pool thread on its own slabs.
 
-With the pool's usual schedule a loop's tasks go to whichever thread is free, so a particle scattered by
-one core in P2G is gathered by the other in G2P, and its lines, and those of the grid nodes around it, move
-between the two cores' caches twice a substep. Here each of the pool's T threads (pinned to a core of its
-own: engine.cpu_pool) owns a contiguous run of slabs holding about 1/T of the particles, planned once per
-substep from the binning's slab counts, and works on the same particles and nodes in every loop: P2G's
-two colours (its slabs of each colour), the grid update (the node rows of its slabs) and G2P (its
-particles, in slab order, in blocks). A thread done with its own work takes what the others have not begun
-(per slab, or per block of particles), so a slow or late thread holds no loop up. Which thread does a slab
-or a block changes nothing in the sums: each slab is scattered serially in its order and the colours one
-after the other, as with the usual schedule, so the results are the same to the bit.
+Two costs kept the second core from paying off on substeps of a millisecond or less (measured on the
+2-core machine, mpm128's 9,000 particles; `benchmarks/throughput.py`):
 
-Each loop runs `n_threads` tasks; a task asks which pool thread runs it (`ti.global_thread_idx`) and
-starts with that thread's run. Claims carry the substep's generation number, so nothing is reset between
-substeps.
+- Every parallel loop is a round trip through Taichi's thread pool: the calling thread wakes the pool
+  threads and sleeps until the last one wakes it back, about 40 us a loop on this virtual machine, and a
+  substep had four or more (P2G's two colours, the grid update, G2P): 0.2 ms of a 0.85 ms substep.
+- Tasks went to whichever thread was free, so a particle scattered by one core in P2G was gathered by the
+  other in G2P, and its cache lines, and those of the grid nodes around it, moved between the cores.
+
+Here the whole scatter-update-gather runs as one parallel loop of T tasks, one per pool thread (pinned to
+a core of its own: engine.cpu_pool). Each thread owns a contiguous run of slabs holding about 1/T of the
+particles (planned once per substep from the binning's slab counts) and works on its own particles and
+nodes in every phase: P2G's two colours (its slabs of each), the image-wall folds and the grid update (the
+node rows of its slabs), G2P (its particles, in slab order, in blocks). A thread done with its own work
+takes what the others have not begun (a slab, or a block of particles), so a late or slow thread holds no
+phase up; a thread that finds a phase's work all taken waits until all of it is done (a counter of finished
+units), then goes on to the next. A thread that never comes (a kernel compiled where the pool was smaller)
+leaves its work to the others: no phase waits for a thread, only for work that a running thread holds.
+
+Which thread does a slab or a block changes nothing in the sums: each slab is scattered serially in its
+order and the colours one after the other, as with the pool's own schedule, so the results are the same to
+the bit. Claims carry the substep's generation number, so nothing is cleared between substeps.
 """
 
 import taichi as ti
@@ -21,10 +29,11 @@ import taichi as ti
 from .substep import G2P_BLOCK
 
 MAX_THREADS = 64
+P2G0, P2G1, UPDATE, FOLD = 0, 1, 2, 3  # phases with slab claims (FOLD + d: the image fold along axis d)
 
 
 class OwnedSchedule:
-    """Fields and loops of the owned schedule of solver `s` (one world) on its scatter `sc`."""
+    """Fields of the owned schedule of solver `s` (one world) on its scatter `sc`."""
 
     def __init__(self, s, sc, threads: int):
         self.s, self.sc = s, sc
@@ -32,16 +41,22 @@ class OwnedSchedule:
         self.n_threads[None] = max(1, min(int(threads), MAX_THREADS))
         self.gen = ti.field(ti.i32, ())  # the substep's generation number: claims of older ones are void
         self.split = ti.field(ti.i32, MAX_THREADS + 1)  # thread q owns slabs [split[q], split[q + 1])
-        self.claim = ti.field(ti.i32, (3, sc.n_slabs))  # per slab: P2G colour 0, colour 1, grid update
+        n_phases = FOLD + s.st.dim
+        self.claim = ti.field(ti.i32, (n_phases, sc.n_slabs))
+        self.done = ti.field(ti.i32, n_phases)  # slabs finished per phase
         self.cursor = ti.field(ti.i32, MAX_THREADS)  # each run's next particle (slab order) in G2P
 
-    def funcs(self):
-        """ti.funcs of the substep: plan() (serial, before P2G), and for the loops: me() (the task's own run),
-        slabs(q, color) (run q's slabs of a colour, from the first, in steps of `step(color)`),
-        claim(phase, sl) (True for the one task that takes slab sl in that phase), take(q) (the next block
-        of run q's particles, slab-order positions [j0, j0 + G2P_BLOCK) up to run_end(q))."""
-        n_threads, gen, split, claim_f, cursor = self.n_threads, self.gen, self.split, self.claim, self.cursor
-        slab_start, n_slabs = self.sc.slab_start, self.sc.n_slabs
+    def build(self, p2g_slab, fold, update_node, g2p_block):
+        """(plan, run): ti.funcs of the substep. plan() (serial) splits the slabs into runs; run(io) is the
+        one parallel loop: P2G's colours with p2g_slab(w, sl, io), the folds fold[d](w, node, dt) if given,
+        the grid update update_node(w, node, dt) over the box, then g2p_block(j0, j1, io) for blocks of
+        slab-order positions."""
+        s, sc = self.s, self.sc
+        n_threads, gen, split, claim_f, done, cursor = (self.n_threads, self.gen, self.split, self.claim,
+                                                        self.done, self.cursor)
+        slab_start, n_slabs, width, axis_of, box, sel = sc.slab_start, sc.n_slabs, sc.width, sc.axis, s.box, s.sel
+        dim = s.st.dim
+        folds = fold or []
 
         @ti.func
         def plan():
@@ -50,6 +65,8 @@ class OwnedSchedule:
             for _ in range(1):
                 T = n_threads[None]
                 gen[None] += 1
+                for ph in ti.static(range(FOLD + dim)):
+                    done[ph] = 0
                 total = slab_start[0, n_slabs]
                 split[0] = 0
                 sl = 0
@@ -64,26 +81,73 @@ class OwnedSchedule:
                     cursor[q] = slab_start[0, split[q]]
 
         @ti.func
-        def me():
-            return ti.global_thread_idx() % n_threads[None]
-
-        @ti.func
-        def slabs(q, color: ti.template()):
-            first = split[q]
-            if ti.static(color >= 0):
-                first += (first + color) % 2
-            return first, split[q + 1]
-
-        @ti.func
-        def claim(phase: ti.template(), sl):
+        def claimed(phase: ti.template(), sl) -> ti.i32:
             return ti.atomic_max(claim_f[phase, sl], gen[None]) < gen[None]
 
         @ti.func
-        def take(q):
-            return ti.atomic_add(cursor[q], G2P_BLOCK)
+        def wait(phase: ti.template(), total):
+            while ti.atomic_add(done[phase], 0) < total:  # an atomic read: every thread's writes are seen
+                pass
 
         @ti.func
-        def run_end(q):
-            return slab_start[0, split[q + 1]]
+        def slab_rows(sl, body: ti.template(), dt):
+            """body(0, node, dt) for the box's nodes in slab sl's rows."""
+            lo, hi, axis = box[0, 0], box[0, 1], axis_of[0]
+            r0, r1 = lo, hi
+            for d in ti.static(range(dim)):
+                if d == axis:
+                    r0[d] = ti.max(lo[d], sl * width)
+                    r1[d] = ti.min(hi[d], (sl + 1) * width)
+            if ti.static(dim == 2):
+                for i in range(r0[0], r1[0]):
+                    for j in range(r0[1], r1[1]):
+                        body(0, ti.Vector([i, j]), dt)
+            else:
+                for i in range(r0[0], r1[0]):
+                    for j in range(r0[1], r1[1]):
+                        for m in range(r0[2], r1[2]):
+                            body(0, ti.Vector([i, j, m]), dt)
 
-        return plan, me, slabs, claim, take, run_end
+        @ti.func
+        def node_phase(mine, phase: ti.template(), body: ti.template(), dt):
+            T = n_threads[None]
+            for k in range(T):
+                q = (mine + k) % T
+                sl = split[q]
+                while sl < split[q + 1]:
+                    if claimed(phase, sl):
+                        slab_rows(sl, body, dt)
+                        ti.atomic_add(done[phase], 1)
+                    sl += 1
+            wait(phase, n_slabs)
+
+        @ti.func
+        def run(io: ti.template()):
+            T = n_threads[None]
+            ti.loop_config(block_dim=1)
+            for task in range(T * sel.n_selected[None]):
+                mine = ti.global_thread_idx() % T
+                dt = io[0, 1]
+                for color in ti.static(range(2)):
+                    for k in range(T):
+                        q = (mine + k) % T
+                        sl = split[q]
+                        sl += (sl + color) % 2  # the run's first slab of this colour
+                        while sl < split[q + 1]:
+                            if claimed(color, sl):
+                                p2g_slab(0, sl, io)
+                                ti.atomic_add(done[color], 1)
+                            sl += 2
+                    wait(color, n_slabs // 2)
+                for d in ti.static(range(len(folds))):
+                    node_phase(mine, FOLD + d, folds[d], dt)
+                node_phase(mine, UPDATE, update_node, dt)
+                for k in range(T):
+                    q = (mine + k) % T
+                    end = slab_start[0, split[q + 1]]
+                    j0 = ti.atomic_add(cursor[q], G2P_BLOCK)
+                    while j0 < end:
+                        g2p_block(j0, ti.min(j0 + G2P_BLOCK, end), io)
+                        j0 = ti.atomic_add(cursor[q], G2P_BLOCK)
+
+        return plan, run

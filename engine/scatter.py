@@ -58,8 +58,10 @@ class Scatter:
         self.reorder_min[None] = REORDER_MIN
         self.extent = ti.Vector.field(s.st.dim, float, (W, 2))  # each world's lowest and highest position
         self.axis = ti.field(ti.i32, W)  # each world's binning axis
-        # one world on several threads: each thread keeps to its own slabs (engine.owned_schedule)
-        owned = W == 1 and not s.serial and not s.st.emitters  # (emitted particles join the slabs later)
+        # one world on several pinned threads: one loop, each thread on its own slabs (engine.owned_schedule;
+        # emitted particles join the slabs later; unpinned threads keep the pool's schedule, which sleeps
+        # where this one waits busily)
+        owned = W == 1 and not s.serial and not s.st.emitters and bool(runtime.info().get("pinned_cpus"))
         self.owned = OwnedSchedule(s, self, runtime.info()["threads"]) if owned else None
 
     def _scratch(self, fields) -> list:
@@ -184,28 +186,11 @@ class Scatter:
                 c2 = ti.max(c2, p2g_particle(order[sel.start(w) + j], dt, dx, D_inv, False))
             ti.atomic_max(max_c[w], c2)
 
-        owned = self.owned is not None
-        plan = me = slabs = claim = n_threads = None
-        if owned:
-            plan, me, slabs, claim, _, _ = self.owned.funcs()
-            n_threads = self.owned.n_threads
+        self.p2g_slab = p2g_slab  # (engine.owned_schedule runs the slabs itself)
 
         @ti.func
         def p2g_colored(io: ti.template()):
-            if ti.static(owned):  # one world, several threads: each thread its own slabs first
-                plan()
-                for color in ti.static(range(2)):
-                    ti.loop_config(block_dim=1)
-                    for task in range(n_threads[None] * sel.n_selected[None]):
-                        mine = me()
-                        for k in range(n_threads[None]):
-                            q = (mine + k) % n_threads[None]
-                            sl, end = slabs(q, color)
-                            while sl < end:
-                                if claim(color, sl):
-                                    p2g_slab(0, sl, io)
-                                sl += 2
-            elif ti.static(serial):  # one thread: the slabs in the parallel schedule's order, in one loop
+            if ti.static(serial):  # one thread: the slabs in the parallel schedule's order, in one loop
                 ti.loop_config(serialize=True)  # (the same sums to the bit; P2G compiled once, not twice)
                 for i in range(sel.span(n_slabs)):
                     w, q = sel.item(i, n_slabs)

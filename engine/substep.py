@@ -34,12 +34,6 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
     colored = p2g_colored is not None
     serial = s.serial  # on the CPU with one thread every loop runs on the calling thread (engine.runtime)
     union = ti.Vector.field(dim, ti.i32, 2)  # the union of the selected worlds' boxes
-    owned = colored and s.scatter.owned is not None  # one world on several threads (engine.owned_schedule)
-    me = slabs = claim = take = run_end = n_threads = order = axis_of = width = None
-    if owned:
-        _, me, slabs, claim, take, run_end = s.scatter.owned.funcs()
-        n_threads, order, axis_of, width = s.scatter.owned.n_threads, s.order, s.scatter.axis, s.scatter.width
-
     def folding(d):
         @ti.func
         def fold(w, node, dt):
@@ -47,6 +41,8 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
         return fold
 
     fold = [folding(d) for d in range(dim)]  # image walls: fold onto the mirrors, one axis after the other
+    owned = colored and s.scatter.owned is not None  # one world on several threads (engine.owned_schedule)
+    order = s.order
 
     @ti.func
     def particle_box(io: ti.template(), target: ti.template(), stress: ti.template()):
@@ -152,10 +148,54 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
                 if (node >= box[w, 0]).all() and (node < box[w, 1]).all():
                     body(w, node, io[w, 1])
 
+    @ti.func
+    def g2p_block(j0, j1, io: ti.template()):
+        """G2P of the particles at slab-order positions [j0, j1) of world 0 (engine.owned_schedule)."""
+        dt, dx, D_inv = io[0, 1], dxf[0], d_inv[0]
+        v2, g2 = 0.0, 0.0
+        lo, hi = grid_n[0], ti.zero(grid_n[0])
+        for j in range(j0, j1):
+            p = order[j]
+            v2_, g2_ = tr.g2p_particle(p, dt, dx, D_inv)
+            v2, g2 = ti.max(v2, v2_), ti.max(g2, g2_)
+            if ti.static(not s.st.stress_pass):
+                base, fx = tr.stencil_base(0, x[p])
+                lo, hi = ti.min(lo, base), ti.max(hi, base + S)
+        ti.atomic_max(max_v[0], v2)
+        ti.atomic_max(max_gradv[0], g2)
+        if ti.static(not s.st.stress_pass):
+            ti.atomic_min(next_box[0, 0], lo)
+            ti.atomic_max(next_box[0, 1], hi)
+
+    plan = run = None
+    if owned:
+        plan, run = s.scatter.owned.build(s.scatter.p2g_slab, fold if images else None, tr.update_node, g2p_block)
+
     @ti.kernel
     def substep(io: ti.types.ndarray()):
         sel.select(io)
         stress_and_box(io)
+        ti.loop_config(serialize=True)  # G2P's maxima and the next substep's box, grown by atomics
+        for k in range(sel.n_selected[None]):
+            w = sel.selected[k]
+            max_v[w] = 0.0
+            max_gradv[w] = 0.0
+            next_box[w, 0] = grid_n[w]
+            next_box[w, 1] = ti.zero(grid_n[w])
+        if ti.static(owned):  # one loop: scatter, grid update and gather, each thread on its own slabs
+            plan()
+            run(io)
+        else:
+            scatter_update_gather(io)
+        ti.loop_config(serialize=True)
+        for k in range(sel.n_selected[None]):
+            w = sel.selected[k]
+            io[w, 2] = max_c[w]
+            io[w, 3] = max_v[w]
+            io[w, 4] = max_gradv[w]
+
+    @ti.func
+    def scatter_update_gather(io: ti.template()):
         if ti.static(colored):
             p2g_colored(io)
             if ti.static(s.st.emitters):  # the few particles emitted since the last binning: serially
@@ -179,65 +219,8 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
         if ti.static(images):  # fold the wall nodes onto their mirrors, one axis after the other
             for d in ti.static(range(dim)):
                 each_node(ti.static(fold[d]), io)
-        if ti.static(owned):  # each thread the node rows of its own slabs first
-            ti.loop_config(block_dim=1)
-            for task in range(n_threads[None] * sel.n_selected[None]):
-                mine = me()
-                lo, hi, axis, dt = box[0, 0], box[0, 1], axis_of[0], io[0, 1]
-                for k in range(n_threads[None]):
-                    sl, end = slabs((mine + k) % n_threads[None], -1)
-                    while sl < end:
-                        if claim(2, sl):
-                            r0, r1 = lo, hi
-                            for d in ti.static(range(dim)):
-                                if d == axis:
-                                    r0[d] = ti.max(lo[d], sl * width)
-                                    r1[d] = ti.min(hi[d], (sl + 1) * width)
-                            if ti.static(dim == 2):
-                                for i in range(r0[0], r1[0]):
-                                    for j in range(r0[1], r1[1]):
-                                        tr.update_node(0, ti.Vector([i, j]), dt)
-                            else:
-                                for i in range(r0[0], r1[0]):
-                                    for j in range(r0[1], r1[1]):
-                                        for m in range(r0[2], r1[2]):
-                                            tr.update_node(0, ti.Vector([i, j, m]), dt)
-                        sl += 1
-        else:
-            each_node(tr.update_node, io)
-        ti.loop_config(serialize=True)
-        for k in range(sel.n_selected[None]):
-            w = sel.selected[k]
-            max_v[w] = 0.0
-            max_gradv[w] = 0.0
-            next_box[w, 0] = grid_n[w]
-            next_box[w, 1] = ti.zero(grid_n[w])
-        if ti.static(owned):  # each thread the particles of its own slabs first, in slab order, in blocks
-            ti.loop_config(block_dim=1)
-            for task in range(n_threads[None] * sel.n_selected[None]):
-                mine = me()
-                dt, dx, D_inv = io[0, 1], dxf[0], d_inv[0]
-                for k in range(n_threads[None]):
-                    q = (mine + k) % n_threads[None]
-                    end = run_end(q)
-                    j0 = take(q)
-                    while j0 < end:
-                        v2, g2 = 0.0, 0.0
-                        lo, hi = grid_n[0], ti.zero(grid_n[0])
-                        for j in range(j0, ti.min(j0 + G2P_BLOCK, end)):
-                            p = order[j]
-                            v2_, g2_ = tr.g2p_particle(p, dt, dx, D_inv)
-                            v2, g2 = ti.max(v2, v2_), ti.max(g2, g2_)
-                            if ti.static(not s.st.stress_pass):
-                                base, fx = tr.stencil_base(0, x[p])
-                                lo, hi = ti.min(lo, base), ti.max(hi, base + S)
-                        ti.atomic_max(max_v[0], v2)
-                        ti.atomic_max(max_gradv[0], g2)
-                        if ti.static(not s.st.stress_pass):
-                            ti.atomic_min(next_box[0, 0], lo)
-                            ti.atomic_max(next_box[0, 1], hi)
-                        j0 = take(q)
-        elif ti.static(colored):  # CPU: blocks of particles, each one task with one atomic per maximum
+        each_node(tr.update_node, io)
+        if ti.static(colored):  # CPU: blocks of particles, each one task with one atomic per maximum
             nb = sel.blocks(G2P_BLOCK)
             ti.loop_config(block_dim=1, serialize=serial)  # (an atomic per particle: threads contend)
             for i in range(sel.span(nb)):
@@ -273,12 +256,6 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
                         base, fx = tr.stencil_base(w, x[sel.start(w) + j])
                         ti.atomic_min(next_box[w, 0], base)
                         ti.atomic_max(next_box[w, 1], base + S)
-        ti.loop_config(serialize=True)
-        for k in range(sel.n_selected[None]):
-            w = sel.selected[k]
-            io[w, 2] = max_c[w]
-            io[w, 3] = max_v[w]
-            io[w, 4] = max_gradv[w]
 
     @ti.kernel
     def find_box(io: ti.types.ndarray()):

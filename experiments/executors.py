@@ -185,6 +185,9 @@ class LocalExecutor:
             raise ValueError(f"isolation: must be one of {ISOLATIONS}, got {isolation!r}")
         self.jobs = max(1, int(jobs))
         self.threads = threads or threads_per_point(self.jobs)
+        # a point's pool threads bound one per core (engine.cpu_pool) only where no other point runs beside it
+        # (each would bind its threads to the same first cores)
+        self.pin = self.jobs == 1 and self.threads <= cpu_count()
         self.poll = poll
         self.isolation, self.timeout = isolation, timeout
         self.max_points, self.max_memory = max(1, int(max_points)), int(max_memory)
@@ -209,7 +212,7 @@ class LocalExecutor:
                             w = None
                         job = next_job(pending, w.group if w is not None else None)
                         if w is None:
-                            w = slots[i] = WarmWorker(self.threads, job.dir / points.LOG)
+                            w = slots[i] = WarmWorker(self.threads, job.dir / points.LOG, pin=self.pin)
                         w.group = job.group
                         w.send(job)
                         started(job)
@@ -255,7 +258,7 @@ class LocalExecutor:
     def _run_processes(self, queue: list[Job], started: Started, finished: Finished) -> None:
         queue = list(queue)
         running: dict[str, tuple[Job, subprocess.Popen, Any]] = {}
-        env = worker_env(self.threads, parent=os.getpid())
+        env = worker_env(self.threads, parent=os.getpid(), pin=self.pin)
         try:
             while queue or running:
                 while queue and len(running) < self.jobs:

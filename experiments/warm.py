@@ -26,12 +26,16 @@ DEFAULT_MAX_POINTS = 100  # points a warm worker runs before it is recycled
 DEFAULT_MAX_MEMORY = 4 * 2**30  # bytes of resident memory past which a warm worker is recycled
 
 
-def worker_env(threads: int | None, parent: int | None = None) -> dict[str, str]:
+def worker_env(threads: int | None, parent: int | None = None, pin: bool = True) -> dict[str, str]:
+    """The environment of a worker process; `pin`: whether its Taichi pool threads may be bound one per core
+    (engine.cpu_pool; not when the sweep runs more threads at once than there are cores)."""
     env = dict(os.environ)
     env["HDF5_USE_FILE_LOCKING"] = "FALSE"
     env["PYTHONUNBUFFERED"] = "1"
     if threads:
         env["MPM_THREADS"] = str(int(threads))
+    if not pin:
+        env["MPM_PIN_THREADS"] = "0"
     if parent:
         env["SWEEP_PARENT_PID"] = str(parent)  # the worker dies with its launcher (worker sets PDEATHSIG)
     else:
@@ -59,7 +63,7 @@ class WarmWorker:
     thread that lives as long as it does (PDEATHSIG fires when the *thread* that forked a child ends, and a
     Dask task's thread may end before the worker should)."""
 
-    def __init__(self, threads: int | None, log: Path, *, own_thread: bool = False):
+    def __init__(self, threads: int | None, log: Path, *, own_thread: bool = False, pin: bool = True):
         self.threads = threads
         self.job: Any = None
         self.points = 0
@@ -67,7 +71,7 @@ class WarmWorker:
         self.rss = 0
         self._buf = b""
         read_fd, write_fd = os.pipe()
-        env = worker_env(threads, parent=os.getpid())
+        env = worker_env(threads, parent=os.getpid(), pin=pin)
         env["SWEEP_REPLY_FD"] = str(write_fd)
         cmd = [sys.executable, "-m", "experiments.worker", "--serve"]
         with open(log, "ab") as out:

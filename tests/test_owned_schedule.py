@@ -1,0 +1,79 @@
+"""One world on several threads: the pool's threads pinned one per core (engine.cpu_pool) and the substep
+as one loop with each thread on its own slabs (engine.owned_schedule). Which thread scatters or gathers
+what must change nothing: the results are those of one thread to the bit, with image walls and without, in
+2D and 3D, when the pool's threads are not pinned (the pool's own schedule), and when there are more runs
+of slabs than threads to own them (the runs nobody owns are all taken over by the others: the path a late
+or missing thread leaves to them). Each case runs in its own process (one Taichi runtime per process)."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = """
+import json, sys
+import numpy as np
+from engine import Domain, Elastic, Numerics, ParticleSet, Simulation, Snow, Water, runtime
+threads, runs, dim, boundary = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
+n = 10 if dim == 2 else 6
+g = (np.arange(n) + 0.5) / n * 0.25
+lattice = np.stack([a.ravel() for a in np.meshgrid(*([g] * dim), indexing="ij")], axis=1)
+def at(*corner):
+    return lattice + np.array(corner + (0.35,) * (dim - 2))
+objects = [ParticleSet("jelly", at(0.15, 0.5), Elastic(E=2e4), volume=0.25 ** dim),
+           ParticleSet("snow", at(0.6, 0.5), Snow(E=1.4e5), volume=0.25 ** dim),
+           ParticleSet("water", at(0.35, 0.15), Water(), volume=0.25 ** dim)]
+sim = Simulation(Domain(dim=dim, size=(1.0,) * dim, n_grid=32 if dim == 2 else 16), objects,
+                 numerics=Numerics(boundary=boundary), threads=threads)
+frames = list(sim.frames(0.04, 100.0))
+owned = sim.solver.scatter.owned
+if owned is not None and runs:  # more runs of slabs than pool threads from here on
+    owned.n_threads[None] = runs
+frames += list(sim.frames(0.08, 100.0))
+x = sim.particles(("x", "v"))
+print(json.dumps({"x": x["x"][:sim.n_active].tolist(), "v": x["v"][:sim.n_active].tolist(),
+                  "energy": [f.diagnostics["total"] for f in frames], "owned": owned is not None,
+                  "pinned": runtime.info()["pinned_cpus"]}))
+"""
+
+
+def run(threads: int, runs: int = 0, dim: int = 2, boundary: str = "nodes", pin: bool = True) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(ROOT), MPM_PIN_THREADS="1" if pin else "0")
+    env.pop("MPM_THREADS", None)
+    r = subprocess.run([sys.executable, "-c", SCRIPT, str(threads), str(runs), str(dim), boundary],
+                       capture_output=True, text=True, env=env, cwd=ROOT, timeout=900)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def same(a: dict, b: dict) -> bool:
+    return a["x"] == b["x"] and a["v"] == b["v"] and a["energy"] == b["energy"]
+
+
+multicore = pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="needs two cores to pin two threads")
+
+
+@multicore
+@pytest.mark.parametrize("dim, boundary", [(2, "nodes"), (2, "image"), (3, "nodes")])
+def test_two_pinned_threads_on_their_own_slabs_give_one_threads_bits(dim, boundary):
+    one = run(1, dim=dim, boundary=boundary)
+    two = run(2, dim=dim, boundary=boundary)
+    assert not one["owned"] and two["owned"]  # the owned schedule ran, with the threads pinned
+    assert sorted(two["pinned"]) == sorted(os.sched_getaffinity(0))[:2]
+    assert same(one, two)
+    assert len(one["x"]) == (300 if dim == 2 else 648)
+
+
+@multicore
+def test_unpinned_threads_and_runs_nobody_owns_change_nothing():
+    one = run(1)
+    unpinned = run(2, pin=False)
+    assert not unpinned["owned"] and unpinned["pinned"] == []  # the pool's own schedule
+    assert same(one, unpinned)
+    orphaned = run(2, runs=5)  # five runs of slabs, two threads: three runs are all taken over
+    assert orphaned["owned"]
+    assert same(one, orphaned)
