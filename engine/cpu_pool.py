@@ -89,17 +89,18 @@ def find_pool_threads(n: int, started: set[int]) -> list[int]:
 
 
 def pin_pool_threads(n: int, started: set[int]) -> list[int]:
-    """Bind each of the pool's n threads to a core of its own; the cores used, in order ([] if not pinned)."""
+    """Bind each of the pool's n threads to a core of its own; the cores used, in order ([] if not pinned:
+    fewer than two cores, more threads than cores, or the pool's threads not told apart)."""
     if not hasattr(os, "sched_setaffinity"):
         return []
     cpus = sorted(os.sched_getaffinity(0))
-    if len(cpus) < 2:
+    if len(cpus) < 2 or n > len(cpus):  # more threads than cores: two would share one (and wait on each other)
         return []
     pool = find_pool_threads(n, started)
     POOL[:] = pool
     used = []
     for k, tid in enumerate(pool):
-        cpu = cpus[k % len(cpus)]
+        cpu = cpus[k]
         try:
             os.sched_setaffinity(tid, {cpu})
         except OSError:

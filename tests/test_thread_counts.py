@@ -1,7 +1,7 @@
 """Thread counts share compiled kernels: Taichi's offline-cache key holds `cpu_max_num_threads`, so a new
 thread count used to compile every kernel again (about 20-40 s per structure). engine.runtime sizes the
 thread pool by the requested count and keeps the cache-keyed value fixed, so a process with another thread
-count above one loads every kernel from the cache. One thread compiles its own variant once, every loop
+count above one loads every kernel of its schedule from the cache. One thread compiles its own variant once, every loop
 serial (engine.runtime.serial_loops); the results are the same to the bit whatever the thread count."""
 
 import os
@@ -36,16 +36,25 @@ def cached(cache: Path) -> set[str]:
 
 
 def test_a_new_thread_count_compiles_nothing_and_changes_nothing(tmp_path):
+    """Thread counts up to the cores share the kernels of the owned schedule (pool threads pinned one per
+    core: engine.owned_schedule), counts above them share the pool's own schedule (unpinned: two threads on
+    a core must not wait busily on each other), one thread its serial variant; all give the same bits."""
     cache = tmp_path / "ticache"
+    cores = len(os.sched_getaffinity(0))
     two = run(2, cache)
     first = cached(cache)
     assert first, "the first process wrote no kernels into its cache"
-    three = run(3, cache)
-    assert cached(cache) == first  # the 3-thread process compiled no kernel of its own
-    assert three == two  # positions and energy identical to the bit
+    if cores >= 3:
+        assert run(3, cache) == two
+        assert cached(cache) == first  # the 3-thread process compiled no kernel of its own
+    over = run(cores + 1, cache)  # more threads than cores: the pool's schedule, compiled once
+    assert over == two  # positions and energy identical to the bit
+    pool = cached(cache)
+    assert run(cores + 2, cache) == two
+    assert cached(cache) == pool  # and another count above the cores compiles nothing
     one = run(1, cache)
-    serial = cached(cache) - first
+    serial = cached(cache) - pool
     assert serial, "one thread compiled no serial variant"
     assert one == two
     run(1, cache)
-    assert cached(cache) == first | serial  # and compiles it only once
+    assert cached(cache) == pool | serial  # and compiles it only once
