@@ -12,8 +12,9 @@ Two costs kept the second core from paying off on substeps of a millisecond or l
 Here the whole scatter-update-gather runs as one parallel loop of T tasks, one per pool thread (pinned to
 a core of its own: engine.cpu_pool). Each thread owns a contiguous run of slabs holding about 1/T of the
 particles (planned once per substep from the binning's slab counts) and works on its own particles and
-nodes in every phase: P2G's two colours (its slabs of each), the image-wall folds and the grid update (the
-node rows of its slabs), G2P (its particles, in slab order, in blocks). A thread done with its own work
+nodes in every phase: P2G's two colours (its slabs of each), the grid update (the node rows of its slabs),
+G2P (its particles, in slab order, in blocks). (Image walls keep the pool's schedule: their folds in this
+loop doubled its compile time.) A thread done with its own work
 takes what the others have not begun (a slab, or a block of particles), so a late or slow thread holds no
 phase up; a thread that finds a phase's work all taken waits until all of it is done (a counter of finished
 units), then goes on to the next. A thread that never comes (a kernel compiled where the pool was smaller)
@@ -29,7 +30,7 @@ import taichi as ti
 from .substep import G2P_BLOCK
 
 MAX_THREADS = 64
-P2G0, P2G1, UPDATE, FOLD = 0, 1, 2, 3  # phases with slab claims (FOLD + d: the image fold along axis d)
+P2G0, P2G1, UPDATE = 0, 1, 2  # phases with slab claims
 
 
 class OwnedSchedule:
@@ -41,22 +42,20 @@ class OwnedSchedule:
         self.n_threads[None] = max(1, min(int(threads), MAX_THREADS))
         self.gen = ti.field(ti.i32, ())  # the substep's generation number: claims of older ones are void
         self.split = ti.field(ti.i32, MAX_THREADS + 1)  # thread q owns slabs [split[q], split[q + 1])
-        n_phases = FOLD + s.st.dim
+        n_phases = UPDATE + 1
         self.claim = ti.field(ti.i32, (n_phases, sc.n_slabs))
         self.done = ti.field(ti.i32, n_phases)  # slabs finished per phase
         self.cursor = ti.field(ti.i32, MAX_THREADS)  # each run's next particle (slab order) in G2P
 
-    def build(self, p2g_slab, fold, update_node, g2p_block):
+    def build(self, p2g_slab, update_node, g2p_block):
         """(plan, run): ti.funcs of the substep. plan() (serial) splits the slabs into runs; run(io) is the
-        one parallel loop: P2G's colours with p2g_slab(w, sl, io), the folds fold[d](w, node, dt) if given,
-        the grid update update_node(w, node, dt) over the box, then g2p_block(j0, j1, io) for blocks of
-        slab-order positions."""
+        one parallel loop: P2G's colours with p2g_slab(w, sl, io), the grid update update_node(w, node, dt)
+        over the box, then g2p_block(j0, j1, io) for blocks of slab-order positions."""
         s, sc = self.s, self.sc
         n_threads, gen, split, claim_f, done, cursor = (self.n_threads, self.gen, self.split, self.claim,
                                                         self.done, self.cursor)
         slab_start, n_slabs, width, axis_of, box, sel = sc.slab_start, sc.n_slabs, sc.width, sc.axis, s.box, s.sel
         dim = s.st.dim
-        folds = fold or []
 
         @ti.func
         def plan():
@@ -65,7 +64,7 @@ class OwnedSchedule:
             for _ in range(1):
                 T = n_threads[None]
                 gen[None] += 1
-                for ph in ti.static(range(FOLD + dim)):
+                for ph in ti.static(range(UPDATE + 1)):
                     done[ph] = 0
                 total = slab_start[0, n_slabs]
                 split[0] = 0
@@ -81,11 +80,11 @@ class OwnedSchedule:
                     cursor[q] = slab_start[0, split[q]]
 
         @ti.func
-        def claimed(phase: ti.template(), sl) -> ti.i32:
+        def claimed(phase, sl) -> ti.i32:
             return ti.atomic_max(claim_f[phase, sl], gen[None]) < gen[None]
 
         @ti.func
-        def wait(phase: ti.template(), total):
+        def wait(phase, total):
             while ti.atomic_add(done[phase], 0) < total:  # an atomic read: every thread's writes are seen
                 pass
 
@@ -128,7 +127,7 @@ class OwnedSchedule:
             for task in range(T * sel.n_selected[None]):
                 mine = ti.global_thread_idx() % T
                 dt = io[0, 1]
-                for color in ti.static(range(2)):
+                for color in range(2):  # a loop, not unrolled: P2G (the bulk of the kernel) compiled once
                     for k in range(T):
                         q = (mine + k) % T
                         sl = split[q]
@@ -139,8 +138,6 @@ class OwnedSchedule:
                                 ti.atomic_add(done[color], 1)
                             sl += 2
                     wait(color, n_slabs // 2)
-                for d in ti.static(range(len(folds))):
-                    node_phase(mine, FOLD + d, folds[d], dt)
                 node_phase(mine, UPDATE, update_node, dt)
                 for k in range(T):
                     q = (mine + k) % T

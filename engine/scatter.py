@@ -59,9 +59,10 @@ class Scatter:
         self.extent = ti.Vector.field(s.st.dim, float, (W, 2))  # each world's lowest and highest position
         self.axis = ti.field(ti.i32, W)  # each world's binning axis
         # one world on several pinned threads: one loop, each thread on its own slabs (engine.owned_schedule;
-        # emitted particles join the slabs later; unpinned threads keep the pool's schedule, which sleeps
-        # where this one waits busily)
-        owned = W == 1 and not s.serial and not s.st.emitters and bool(runtime.info().get("pinned_cpus"))
+        # emitted particles join the slabs later; image walls' folds in that loop doubled its compile time,
+        # 9.6 -> 19.7 s; unpinned threads keep the pool's schedule, which sleeps where this one waits busily)
+        owned = (W == 1 and not s.serial and not s.st.emitters and not s.st.wall_images
+                 and bool(runtime.info().get("pinned_cpus")))
         self.owned = OwnedSchedule(s, self, runtime.info()["threads"]) if owned else None
 
     def _scratch(self, fields) -> list:

@@ -169,7 +169,7 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
 
     plan = run = None
     if owned:
-        plan, run = s.scatter.owned.build(s.scatter.p2g_slab, fold if images else None, tr.update_node, g2p_block)
+        plan, run = s.scatter.owned.build(s.scatter.p2g_slab, tr.update_node, g2p_block)
 
     @ti.kernel
     def substep(io: ti.types.ndarray()):

@@ -1,7 +1,7 @@
 """One world on several threads: the pool's threads pinned one per core (engine.cpu_pool) and the substep
 as one loop with each thread on its own slabs (engine.owned_schedule). Which thread scatters or gathers
-what must change nothing: the results are those of one thread to the bit, with image walls and without, in
-2D and 3D, when the pool's threads are not pinned (the pool's own schedule), and when there are more runs
+what must change nothing: the results are those of one thread to the bit, in 2D and 3D, with image walls
+(pinned threads, the pool's own schedule), when the pool's threads are not pinned, and when there are more runs
 of slabs than threads to own them (the runs nobody owns are all taken over by the others: the path a late
 or missing thread leaves to them). Each case runs in its own process (one Taichi runtime per process)."""
 
@@ -62,8 +62,9 @@ multicore = pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="needs t
 def test_two_pinned_threads_on_their_own_slabs_give_one_threads_bits(dim, boundary):
     one = run(1, dim=dim, boundary=boundary)
     two = run(2, dim=dim, boundary=boundary)
-    assert not one["owned"] and two["owned"]  # the owned schedule ran, with the threads pinned
-    assert sorted(two["pinned"]) == sorted(os.sched_getaffinity(0))[:2]
+    assert sorted(two["pinned"]) == sorted(os.sched_getaffinity(0))[:2]  # the pool's threads, one per core
+    assert not one["owned"]
+    assert two["owned"] == (boundary == "nodes")  # image walls keep the pool's schedule (its compile time)
     assert same(one, two)
     assert len(one["x"]) == (300 if dim == 2 else 648)
 
