@@ -10,8 +10,14 @@ It also times the launch itself: a one-thread kernel of an int and a NumPy array
 substep and frame kernels take), called through Taichi and through engine.launch.fast, which skips
 Taichi's per-call Python argument handling (about 35 us against 2 us here).
 
+With `--pool`, also a loop of 64 tasks of about 4 us each (a chain of sines per task) through the engine's
+runtime (engine.runtime.init), with the pool's threads bound one per core (engine.cpu_pool) and not
+(`MPM_PIN_THREADS=0`): how much of the second thread a short loop gets, and how often the second thread
+joins a launch at all (tasks counted in the kernel: a task that starts while another runs).
+
     python benchmarks/loop_cost.py                 # 1 and 2 threads
     python benchmarks/loop_cost.py --threads 1 2 4
+    python benchmarks/loop_cost.py --pool
 
 The last line printed is one JSON object.
 """
@@ -75,13 +81,58 @@ def child(threads: int) -> dict:
             "launch_taichi_us": taichi_call, "launch_fast_us": fast_call}
 
 
+def pool_child(threads: int) -> dict:
+    """The 64-task loop through engine.runtime (pinned unless MPM_PIN_THREADS=0), in this process."""
+    import time
+
+    import taichi as ti
+
+    from engine import runtime
+
+    info = runtime.init(threads=threads, offline_cache=False)
+    a = ti.field(ti.f32, 64 * 16)
+    running, overlapped = ti.field(ti.i32, ()), ti.field(ti.i32, ())
+
+    @ti.kernel
+    def loop():
+        overlapped[None] = 0
+        ti.loop_config(block_dim=1)
+        for i in range(64):
+            if ti.atomic_add(running[None], 1) > 0:
+                ti.atomic_add(overlapped[None], 1)
+            x = ti.cast(i, ti.f32)
+            for _ in range(200):
+                x = ti.sin(x) + 0.5
+            a[i * 16] = x
+            ti.atomic_sub(running[None], 1)
+
+    loop()
+    ti.sync()
+    joined, best = 0, 1e9
+    for _ in range(20):
+        loop()
+        joined += overlapped[None] > 0
+    for _ in range(5):
+        t = time.perf_counter()
+        for _ in range(200):
+            loop()
+        ti.sync()
+        best = min(best, (time.perf_counter() - t) / 200)
+    return {"threads": threads, "pinned_cpus": info["pinned_cpus"], "loop_us": best * 1e6, "joined_of_20": joined}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--threads", type=int, nargs="+", default=[1, 2], help="CPU thread counts (default 1 2)")
+    ap.add_argument("--pool", action="store_true", help="also the 64-task loop, pool threads pinned and not")
     ap.add_argument("--child", type=int, help=argparse.SUPPRESS)
+    ap.add_argument("--pool-child", type=int, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
         print(json.dumps(child(args.child)))
+        return
+    if args.pool_child:
+        print(json.dumps(pool_child(args.pool_child)))
         return
     rows = []
     for t in args.threads:
@@ -93,7 +144,21 @@ def main() -> None:
     for r in rows:
         print(f"launch, {r['threads']} thread(s): through Taichi {r['launch_taichi_us']:.1f} us, engine.launch.fast "
               f"{r['launch_fast_us']:.1f} us")
-    print(json.dumps({"unit": "us", "loops": 6, "items": 6400, "rows": rows}))
+    pool = []
+    if args.pool:
+        import os
+
+        for t in args.threads:
+            for pin in ("0", "1") if t > 1 else ("0",):
+                out = subprocess.run([sys.executable, __file__, "--pool-child", str(t)], capture_output=True,
+                                     text=True, check=True, env=dict(os.environ, MPM_PIN_THREADS=pin))
+                pool.append(json.loads(out.stdout.strip().splitlines()[-1]))
+        base = pool[0]["loop_us"]
+        for r in pool:
+            print(f"64 tasks of ~4 us, {r['threads']} thread(s), pinned to {r['pinned_cpus'] or 'no cores'}: "
+                  f"{r['loop_us']:.0f} us a launch ({base / r['loop_us']:.2f}x one thread); a second thread "
+                  f"joined {r['joined_of_20']} of 20 launches")
+    print(json.dumps({"unit": "us", "loops": 6, "items": 6400, "rows": rows, "pool": pool}))
 
 
 if __name__ == "__main__":

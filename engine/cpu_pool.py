@@ -10,10 +10,13 @@ first task every time and the loop ran 1.83x faster (64 tasks of 15 / 56 us: 1.3
 1.95 / 1.98x pinned). A substep is a chain of such short loops (0.1-0.5 ms each).
 
 `pin_pool_threads(n, started)` finds the pool's n threads among the threads `started` (those that
-`ti.init` created) by giving them a rendezvous: n tasks that each wait for all n to have begun, so each
-pool thread holds one task, and the threads that ran are the pool's. Each is then bound to one core of
-the process's allowed set (`os.sched_getaffinity`), in turn. Pinning changes where the threads run, not
-what they compute: the loops' results do not depend on which thread takes which task.
+`ti.init` created) by giving them a rendezvous: n tasks that each wait for all n to have begun and then go
+on polling for a few milliseconds, so each pool thread holds one task, and the n threads that ran that long
+are the pool's (a rendezvous of microseconds did not tell them from another of Taichi's threads that ran
+as long meanwhile: once in a run of `benchmarks/loop_cost.py --pool`, which then pinned the wrong thread).
+Each is then bound to one core of the process's allowed set (`os.sched_getaffinity`), in turn. Pinning
+changes where the threads run, not what they compute: the loops' results do not depend on which thread
+takes which task.
 """
 
 import os
@@ -21,6 +24,8 @@ import os
 import taichi as ti
 
 RENDEZVOUS_SPINS = 20_000_000  # a task gives up waiting for the others after this many polls (~0.1-0.4 s)
+HOLD_SPINS = 200_000  # polls each task goes on for once all are in (~2-5 ms), so the pool's threads stand out
+MIN_RUN_NS = 1_000_000  # a pool thread must have run at least this long in the rendezvous
 
 
 def thread_ids() -> set[int]:
@@ -41,7 +46,6 @@ def _cpu_time_ns(tid: int) -> int:
 
 
 _rendezvous = {}
-POOL: list[int] = []  # the pool threads found by the last pin_pool_threads
 
 
 def _rendezvous_kernel():
@@ -49,6 +53,7 @@ def _rendezvous_kernel():
     if "kernel" not in _rendezvous:
         arrived = ti.field(ti.i32, ())
         gave_up = ti.field(ti.i32, ())
+        kept = ti.field(ti.i32, ())
 
         @ti.kernel
         def rendezvous(n: ti.i32):
@@ -62,30 +67,47 @@ def _rendezvous_kernel():
                     k += 1
                 if k >= RENDEZVOUS_SPINS:
                     ti.atomic_add(gave_up[None], 1)
+                seen = 0
+                for _ in range(HOLD_SPINS if n > 1 else 0):  # every pool thread busy for a few ms (the sum
+                    seen += ti.atomic_add(arrived[None], 0)  # is kept, so the polls are not optimised away)
+                ti.atomic_add(kept[None], seen)
 
         _rendezvous.update(kernel=rendezvous, gave_up=gave_up)
     return _rendezvous["kernel"], _rendezvous["gave_up"]
 
 
+def _ran_in_rendezvous(kernel, n: int, started: set[int]) -> dict[int, int]:
+    before = {t: _cpu_time_ns(t) for t in started}
+    kernel(n)
+    ti.sync()
+    return {t: _cpu_time_ns(t) - before[t] for t in started if before[t] >= 0}
+
+
+def _busiest(ran: dict[int, int], n: int) -> set[int]:
+    """The n threads that ran longest, if they ran long enough and clearly longer than the next."""
+    busiest = sorted(ran, key=ran.get, reverse=True)
+    if len(busiest) < n or ran[busiest[n - 1]] < MIN_RUN_NS:
+        return set()
+    if len(busiest) > n and ran[busiest[n]] > 0.5 * ran[busiest[n - 1]]:
+        return set()
+    return set(busiest[:n])
+
+
 def find_pool_threads(n: int, started: set[int]) -> list[int]:
-    """The n pool threads among `started`, or [] when they cannot be told apart."""
+    """The n pool threads among `started`, or [] when they cannot be told apart: the same n threads must
+    stand out in two rendezvous in a row (after one that is not counted: the first launches after start-up
+    share the time with Taichi's other threads, one of which ran 12 ms during it)."""
     if n < 2 or len(started) < n:
         return []
     kernel, gave_up = _rendezvous_kernel()
     kernel(1)  # compiled (or loaded) first: compiling runs on threads of `started` too
-    ti.sync()
-    before = {t: _cpu_time_ns(t) for t in started}
     kernel(n)
     ti.sync()
-    if gave_up[None]:
+    first = _busiest(_ran_in_rendezvous(kernel, n, started), n)
+    second = _busiest(_ran_in_rendezvous(kernel, n, started), n)
+    if gave_up[None] or not first or first != second:
         return []
-    ran = {t: _cpu_time_ns(t) - before[t] for t in started if before[t] >= 0}
-    busiest = sorted(ran, key=ran.get, reverse=True)
-    if len(busiest) < n or ran[busiest[n - 1]] <= 0:
-        return []
-    if len(busiest) > n and ran[busiest[n]] > 0.5 * ran[busiest[n - 1]]:
-        return []  # another thread ran about as long: not clear which are the pool's
-    return sorted(busiest[:n])
+    return sorted(first)
 
 
 def pin_pool_threads(n: int, started: set[int]) -> list[int]:
@@ -97,7 +119,6 @@ def pin_pool_threads(n: int, started: set[int]) -> list[int]:
     if len(cpus) < 2 or n > len(cpus):  # more threads than cores: two would share one (and wait on each other)
         return []
     pool = find_pool_threads(n, started)
-    POOL[:] = pool
     used = []
     for k, tid in enumerate(pool):
         cpu = cpus[k]

@@ -30,7 +30,7 @@ import taichi as ti
 from .substep import G2P_BLOCK
 
 MAX_THREADS = 64
-P2G0, P2G1, UPDATE = 0, 1, 2  # phases with slab claims
+UPDATE = 2  # the phases with slab claims: P2G's colours 0 and 1, then the grid update
 
 
 class OwnedSchedule:
