@@ -71,6 +71,16 @@ class FramePass:
         CHECK_START = (0.0, 1e30, 1e30, 0.0, 1e30, 1e30, -1e30)  # identity of each part's reduction
 
         @ti.func
+        def lower_of(acc, a):
+            """min(acc, a) for an accumulator that is never NaN: a NaN `a` leaves it (as ti.min does), in one
+            instruction instead of ti.min's three (its NaN handling of both operands)."""
+            return ti.select(a < acc, a, acc)
+
+        @ti.func
+        def upper_of(acc, a):
+            return ti.select(a > acc, a, acc)
+
+        @ti.func
         def reduce_diagnostics(row, io: ti.template()):
             """All reductions of one frame of each selected world into frame_buf[w, row] (io: one row per
             world, [selected, j_lo, j_hi, ...]): the DIAG scalars, then per object its mass,
@@ -109,7 +119,7 @@ class FramePass:
                     acc[DI["elastic"]] += ti.cast(vol[p] * energy_density(p), ti.f64)
                     if ti.static(st.plastic):
                         acc[DI["plastic"]] += ti.cast(pw[p], ti.f64)
-                    acc[DI["max_speed"]] = ti.max(acc[DI["max_speed"]], vp.norm_sqr())  # root taken once, below
+                    acc[DI["max_speed"]] = upper_of(acc[DI["max_speed"]], vp.norm_sqr())  # root taken once, below
                     # angular momentum about the origin, with the affine spin term where the transfer carries
                     # it (APIC); PIC and FLIP particles hold no affine velocity, their C is only the G2P gradient
                     Bs = ti.Matrix.zero(ti.f64, dim, dim)
@@ -128,8 +138,8 @@ class FramePass:
                         ck[0] += 1.0
                         ck[1] = ti.min(ck[1], pid[p])
                     else:
-                        ck[5] = ti.min(ck[5], j)
-                        ck[6] = ti.max(ck[6], j)
+                        ck[5] = lower_of(ck[5], j)
+                        ck[6] = upper_of(ck[6], j)
                         if jw < j_lo or jw > j_hi:
                             ck[2] = ti.min(ck[2], pid[p])
                         out = 0
@@ -146,8 +156,8 @@ class FramePass:
                             for d in ti.static(range(dim)):
                                 acc_o[o, 1 + d] += m * xp[d]
                                 acc_o[o, 1 + dim + d] += m * vp[d]
-                                acc_o[o, 1 + 2 * dim + d] = ti.min(acc_o[o, 1 + 2 * dim + d], xp[d])
-                                acc_o[o, 1 + 3 * dim + d] = ti.max(acc_o[o, 1 + 3 * dim + d], xp[d])
+                                acc_o[o, 1 + 2 * dim + d] = lower_of(acc_o[o, 1 + 2 * dim + d], xp[d])
+                                acc_o[o, 1 + 3 * dim + d] = upper_of(acc_o[o, 1 + 3 * dim + d], xp[d])
                 for c in ti.static(range(N_DIAG)):
                     part[gb, c] = acc[c]
                 for c in ti.static(range(len(CHECK_PARTS))):
@@ -221,14 +231,20 @@ class FramePass:
             bits = ti.bit_cast(a, int_t)
             return ti.cast((bits & int_t(exp_mask)) != int_t(exp_mask), ti.i32)
 
+        # Where J is det F for every particle (F and no separate J), finite(det_of(p)), which every caller
+        # takes with finite_particle, covers F: a NaN or Inf entry makes the determinant NaN or Inf (no sum,
+        # difference or product of finite numbers and a NaN or Inf is finite; Inf * 0 is NaN).
+        F_by_det = st.has_F and not st.has_J
+
         @ti.func
         def finite_particle(p) -> ti.i32:
+            """x, v, C and F finite (F left to finite(det_of(p)) where that is det F: F_by_det)."""
             ok = 1
             for d in ti.static(range(dim)):
                 ok &= finite(x[p][d]) & finite(v[p][d])
                 for e in ti.static(range(dim)):
                     ok &= finite(C[p][d, e])
-                    if ti.static(st.has_F):
+                    if ti.static(st.has_F and not F_by_det):
                         ok &= finite(F[p][d, e])
             return ok
 
