@@ -15,7 +15,8 @@ block-drop scene in this process. Reported per sweep:
 - ratio: process wall / warm wall; batch ratio: warm wall / batch wall (> 1: the batches are faster)
 
 Per-frame cost: the block-drop scene at a fixed dt of 5e-5 s for 0.1 s (2,000 substeps either way) at
-4,000 and at 10 frames per second; (wall at 4000 fps - wall at 10 fps) / (frames difference), for the engine
+20,000 (a frame after every substep) and at 10 frames per second; (wall at 20,000 fps - wall at 10 fps) /
+(frames difference), for the engine
 alone (`Simulation.frames`) and through `run_scene` (run.nc written, snapshots every 40 frames), in process
 CPU time (robust on a shared machine; one Taichi thread) and in wall time. Five alternating pairs; the
 smallest time of each side is taken (the minimum is what the machine can do; load only adds). The last line
@@ -124,6 +125,9 @@ def rates_by_threads(threads=(1, 2)) -> dict:
     return res
 
 
+HIGH_FPS = 20000.0  # 1 / the per-frame scene's fixed dt: a frame after every substep
+
+
 def frame_cost(repeats: int = 5) -> dict:
     """ms per output frame outside the substeps (see the module docstring)."""
     from experiments.runner import run_scene
@@ -149,7 +153,10 @@ def frame_cost(repeats: int = 5) -> dict:
     engine(10), scene(10)  # compile
     out = {"particles": int(spec(10).build(threads=1).n_active)}
     for name, fn in (("engine", engine), ("run_scene", scene)):
-        runs = [(fn(10), fn(4000)) for _ in range(repeats)]  # alternating (few frames, many frames)
+        # alternating (few frames, many frames). A frame after every substep, not 4,000 fps (a frame every
+        # 5 substeps): the substeps' own spread from run to run (~1 % of the 0.9 s either run steps for, some
+        # 20 us a frame at 400 frames) falls on 2,000 frames instead
+        runs = [(fn(10), fn(HIGH_FPS)) for _ in range(repeats)]
         n = runs[0][1][2] - runs[0][0][2]
         for unit, k in (("cpu", 0), ("wall", 1)):
             lo, hi = min(r[0][k] for r in runs), min(r[1][k] for r in runs)

@@ -28,14 +28,10 @@ def unpack_diagnostics(bufs: np.ndarray, dim: int, n_objects: int, n_compiled: i
                                                  "max_speed", "min_J", "max_J")}
     momentum = d[:, DI["px"]:DI["px"] + dim].copy()
     angular = d[:, DI["lz"]].copy() if dim == 2 else d[:, DI["lx"]:DI["lz"] + 1].copy()
-    out = []
-    for k in range(len(bufs)):
-        row = {name: vals[k] for name, vals in scalars.items()}
-        row.update(total=float(total[k]), momentum=momentum[k], angular_momentum=angular[k],
-                   object_mass=om[k], object_com=com[k], object_velocity=vel[k], object_bbox_min=lo[k],
-                   object_bbox_max=hi[k])
-        out.append(row)
-    return out
+    names = (*scalars, "total", "momentum", "angular_momentum", "object_mass", "object_com", "object_velocity",
+             "object_bbox_min", "object_bbox_max")
+    columns = (*scalars.values(), total.tolist(), momentum, angular, om, com, vel, lo, hi)
+    return [dict(zip(names, values, strict=True)) for values in zip(*columns, strict=True)]  # a dict per row
 
 
 def world_slots(s, w: int, capacity: int) -> slice:

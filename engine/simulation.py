@@ -337,7 +337,11 @@ class Simulation:
     def _frame_args(self, io: np.ndarray, stats: StepStats) -> None:
         """This world's row of frame_end's arguments (engine.diagnostics)."""
         base, limit = self._energy_limit(self._injected)
-        io[self.world, 3:] = (self._maxima[1] * 0.999999, base, 0.999 * limit, int(stats.cfl_advective > 1.0))
+        row = io[self.world]  # element by element: a tuple into a slice costs ~1.5 us more, every frame
+        row[3] = self._maxima[1] * 0.999999
+        row[4] = base
+        row[5] = 0.999 * limit
+        row[6] = stats.cfl_advective > 1.0
 
     def _end_frame(self, row: int, stats: StepStats) -> None:
         self._frame_args(self._io.frame, stats)
@@ -353,9 +357,13 @@ class Simulation:
         n_out = self.solver.n_diag_out
         diags = self._unpack(rows[:len(pending), :n_out])
         block, pending[:] = list(pending), []
+        ck = rows[:len(block), n_out:n_out + len(CI)]  # the frames whose particle checks all passed, at once
+        passed = ((ck[:, CI["nan"]] <= 0) & (ck[:, CI["j_particle"]] >= 1e29) & (ck[:, CI["outside"]] <= 0)).tolist()
         for k, (index, t, step, stats, injected) in enumerate(block):
             row, diag = rows[k], diags[k]
-            fail = self._failure(row[n_out:n_out + len(CI)], stats, lambda r=row: r[-1])
+            fail = None
+            if not passed[k] or stats.cfl_advective > 1.0:  # (else _failure finds nothing)
+                fail = self._failure(row[n_out:n_out + len(CI)], stats, lambda r=row: r[-1])
             if fail is None:
                 growth, limit = self._energy_growth(diag["total"], injected)
                 if growth > limit:
