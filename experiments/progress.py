@@ -83,9 +83,12 @@ class SweepProgress:
 class SweepClock:
     """Where a sweep's time went: `add(done)` per finished point, `line()` at the end."""
 
-    def __init__(self, jobs: int):
-        self.jobs, self.t0 = max(1, int(jobs)), time.monotonic()
+    def __init__(self, jobs: int, started: float | None = None):
+        """`started`: time.monotonic() at the command's start (default now), so the wall holds the sweep's
+        planning and its figures as well as its points."""
+        self.jobs, self.t0 = max(1, int(jobs)), time.monotonic() if started is None else float(started)
         self.points, self.stepping, self.point_wall = 0, 0.0, 0.0
+        self.figures = None  # s spent drawing the figures, once drawn
 
     def add(self, done: dict) -> None:
         self.points += 1
@@ -102,7 +105,8 @@ class SweepClock:
 
     def line(self) -> str:
         s = self.summary()
-        return (f"time: {s['wall']:.1f} s wall for {s['points']} points on {s['jobs']} job(s); "
+        figures = f", {self.figures:.1f} s of it drawing the figures" if self.figures is not None else ""
+        return (f"time: {s['wall']:.1f} s wall for {s['points']} points on {s['jobs']} job(s){figures}; "
                 f"stepping {100 * s['stepping_share']:.0f} % (sum of step_time / (jobs x wall)); "
                 f"overhead {s['overhead_per_point']:.2f} s per point")
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import fcntl
 import os
+import time
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -109,12 +110,14 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int | None = None, ex
               console: Console | None = None, threads: int | None = None, isolation: str = "warm",
               timeout: float | None = None, max_points: int = DEFAULT_MAX_POINTS,
               max_memory: int = DEFAULT_MAX_MEMORY, plot: bool = True, keep_stale: bool = False,
-              batch: int | str = 1, arch: str = "cpu") -> int:
+              batch: int | str = 1, arch: str = "cpu", started: float | None = None) -> int:
     """Run the plan's unfinished points into `out`; 0 if every selected point ended ok (or diverged as
     expected), else 1. `jobs` (default: one per core, at most one per point or batch) points run at once
     with `threads` Taichi threads each (default: cores // jobs); `batch` (an int, or "auto": see
     experiments.batching) points of one structure run together as one batch; see experiments.executors
-    for the rest. Points finished by other code (stale) are run again unless `keep_stale`."""
+    for the rest. Points finished by other code (stale) are run again unless `keep_stale`. `started`
+    (time.monotonic(), default: this call) is where the closing time line's wall begins."""
+    started = time.monotonic() if started is None else started
     console = console or make_console()
     batch = parse_batch(batch)
     for name, value in (("--jobs", jobs), ("--threads", threads), ("--max-points", max_points)):
@@ -164,7 +167,7 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int | None = None, ex
             console.print(f"[yellow]scene warning:[/] {escape(w)}", highlight=False)
         expected = {p.key: p.expected for p in plan.points}
         metric_cols = [m.column for m in plan.experiment.metrics]
-        clock = SweepClock(jobs)
+        clock = SweepClock(jobs, started)
         if todo:
             with SweepProgress(len(todo), metric_cols, console) as prog:
                 def finished(job: Job, done: dict) -> None:
@@ -183,12 +186,14 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int | None = None, ex
         counts = df_sel["status"].value_counts().to_dict()
         console.print("  ".join(f"{k}: {v}" for k, v in counts.items()) + f"   summary: {out / 'summary.csv'}",
                       highlight=False)
-        if todo:
-            console.print(clock.line(), highlight=False, soft_wrap=True)
-        if plot:  # the figures beside summary.csv, named on the last line
+        if plot:  # the figures beside summary.csv, named on a line of their own
             from .figures import plot_after_run
 
+            t_fig = time.monotonic()
             console.print(escape(plot_after_run(out)), highlight=False, soft_wrap=True)
+            clock.figures = time.monotonic() - t_fig
+        if todo:  # last: where the command's time went, the figures included
+            console.print(clock.line(), highlight=False, soft_wrap=True)
         return 1 if len(bad) else 0
     finally:
         lock.close()

@@ -36,9 +36,10 @@ def test_log_spacing_is_recognised():
     assert not is_log_spaced([-1.0, 10.0, 100.0])
 
 
-def test_sweep_run_leaves_a_figure_per_metric_and_a_sheet_named_on_its_last_line(quick):
+def test_sweep_run_leaves_a_figure_per_metric_and_a_sheet_named_before_its_time_line(quick):
     d = quick["youngs_modulus"]
-    last = (d.parent / "youngs_modulus.log").read_text().strip().splitlines()[-1]
+    *_, last, timing = (d.parent / "youngs_modulus.log").read_text().strip().splitlines()
+    assert timing.startswith("time:") and "s of it drawing the figures" in timing  # the figures counted
     df, aliases, _ = _figure_data(d)
     metrics = [c for c in df.columns if c.startswith(("contact", "bounce", "max_c"))]
     assert metrics

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import time
 
 from ..batching import ARCHES, parse_batch
 from ..errors import ConfigError
@@ -52,6 +53,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    started = time.monotonic()  # the time line's wall: planning, points and figures
     from ..config import load_plan
     from ..resources import check_output_dir
     from ..sweep import run_sweep
@@ -74,4 +76,4 @@ def main(args: argparse.Namespace) -> int:
                      address=args.address, only=only, retry_failed=args.retry_failed, threads=args.threads,
                      isolation=args.isolation, timeout=args.timeout, max_points=args.max_points,
                      max_memory=int(args.max_memory * 2**20), plot=not args.no_plot,
-                     keep_stale=args.keep_stale, batch=batch, arch=args.arch)
+                     keep_stale=args.keep_stale, batch=batch, arch=args.arch, started=started)

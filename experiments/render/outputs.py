@@ -116,7 +116,7 @@ def contact_sheet(path: Path, images: list[np.ndarray], labels: list[str], title
         r, c = divmod(k, columns)
         ax = fig.add_axes((c / columns + 0.004, top - (r + 1) * cell_h + (label_h - 0.05) / fig.get_figheight(),
                            1 / columns - 0.008, cell_h - (label_h - 0.03) / fig.get_figheight()))
-        ax.imshow(img, interpolation="lanczos")
+        ax.imshow(img, interpolation="bilinear")  # lanczos looked the same and took 4.1 s against 1.9 for 68 tiles
         ax.set_axis_off()
         ax.text(0.5, -0.02, label, transform=ax.transAxes, color=TEXT, ha="center", va="top", fontsize=10,
                 family="monospace")
