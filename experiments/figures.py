@@ -30,6 +30,8 @@ FIGURE_PREFIX = "figure_"
 SHEET_FILE = "snapshots.png"
 SHEET_MOMENTS = 4
 SHEET_MAX_POINTS = 40
+SHEET_PANEL = 2.4  # inches a panel of the contact sheet (360 px at its 150 dpi)
+SHEET_TILE = 672  # px a tile is drawn wide: about twice its panel, which scales it down (smooth, antialiased)
 LINE_STYLES = ("-", "--", ":", "-.")
 
 
@@ -178,7 +180,7 @@ def _end_time(run_file: Path) -> float | None:
 
 
 def sheet_tiles(sweep_dir: Path, df, aliases: list[str], moments: int = SHEET_MOMENTS,
-                width: int = 240) -> tuple[np.ndarray, list[np.ndarray], list[str]] | None:
+                width: int = SHEET_TILE) -> tuple[np.ndarray, list[np.ndarray], list[str]] | None:
     """The contact sheet's moments and its tiles (row by row: the first SHEET_MAX_POINTS points, each at
     every moment) with their labels; None when no point stored snapshots. The moments run from 0 to the end
     of the longest run; a run that ended earlier shows its last snapshot, labelled "(end)"."""
@@ -208,7 +210,7 @@ def sheet_tiles(sweep_dir: Path, df, aliases: list[str], moments: int = SHEET_MO
 
 
 def contact_sheet_of_sweep(sweep_dir: Path, df, aliases: list[str], path: Path, title: str,
-                           moments: int = SHEET_MOMENTS, width: int = 240) -> Path | None:
+                           moments: int = SHEET_MOMENTS, width: int = SHEET_TILE) -> Path | None:
     """Rows: points; columns: the same moments of simulated time (see `sheet_tiles`)."""
     from .render import contact_sheet
 
@@ -218,25 +220,50 @@ def contact_sheet_of_sweep(sweep_dir: Path, df, aliases: list[str], path: Path, 
     times, images, labels = tiles
     n = min(len(df), SHEET_MAX_POINTS)
     shown_points = f"{n} of {len(df)} points" if n < len(df) else f"{len(df)} points"
-    return contact_sheet(path, images, labels, columns=len(times), panel_width=2.4,
+    return contact_sheet(path, images, labels, columns=len(times), panel_width=SHEET_PANEL,
                          title=f"{title}: {shown_points}, snapshots at the same moments")
 
 
+def _metric_figures(df, aliases: list[str], jobs: list[tuple[str, Path]], units: dict[str, str],
+                    title: str) -> list[Path]:
+    return [plot_metric(df, aliases, m, units, path, title) for m, path in jobs]
+
+
+def _beside():
+    """A one-process pool forked from this one, to draw the metric figures while this process draws the
+    contact sheet (about 2 s each for the main job); None where forking is not safe or would not help: no
+    fork start method, one core, or other threads running (a fork copies their locks, not them)."""
+    import multiprocessing
+    import threading
+    from concurrent.futures import ProcessPoolExecutor
+
+    if ("fork" not in multiprocessing.get_all_start_methods() or (os.cpu_count() or 1) < 2
+            or threading.active_count() > 1):
+        return None
+    return ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"))
+
+
 def plot_sweep(sweep_dir: str | os.PathLike, *, sheet: bool = True) -> list[Path]:
-    """Write every metric figure and the snapshot contact sheet next to DIR/summary.csv; return their paths."""
+    """Write every metric figure and the snapshot contact sheet next to DIR/summary.csv; return their paths.
+    The metric figures are drawn in a second process while this one draws the sheet (where it can fork)."""
     sweep_dir = Path(sweep_dir)
     meta = load_meta(sweep_dir)
     aliases = list(meta["aliases"])
     df = table(sweep_dir, meta)
     units = sweep_units(sweep_dir)
     title = meta.get("name", sweep_dir.name) + (f" ({meta['profile']})" if meta.get("profile") else "")
-    written = [plot_metric(df, aliases, m, units, sweep_dir / f"{FIGURE_PREFIX}{_safe(m)}.png", title)
-               for m in metric_columns(df, aliases)] if aliases else []
-    if sheet:
-        path = contact_sheet_of_sweep(sweep_dir, df, aliases, sweep_dir / SHEET_FILE, title)
-        if path is not None:
-            written.append(path)
-    return written
+    jobs = [(m, sweep_dir / f"{FIGURE_PREFIX}{_safe(m)}.png") for m in metric_columns(df, aliases)] if aliases else []
+    pool = _beside() if jobs and sheet else None
+    try:
+        pending = pool.submit(_metric_figures, df, aliases, jobs, units, title) if pool is not None else None
+        written = _metric_figures(df, aliases, jobs, units, title) if pending is None else []
+        path = contact_sheet_of_sweep(sweep_dir, df, aliases, sweep_dir / SHEET_FILE, title) if sheet else None
+        if pending is not None:
+            written = pending.result()
+    finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
+    return written + ([path] if path is not None else [])
 
 
 def describe(paths: list[Path]) -> str:

@@ -86,6 +86,20 @@ def _attr(attrs: Any, key: str) -> Any:
     return value
 
 
+def attribute(attrs: Any, key: str, default: Any = None) -> Any:
+    """One HDF5 attribute of a run file as `open_run_file(...).attrs[key]` gives it (`default` if absent)."""
+    return _attr(attrs, key) if key in attrs else default
+
+
+def valid_snapshots(h5: Any) -> int:
+    """How many particle snapshots of an open run file (h5py) are valid: all of a finished run's, the
+    `valid_snapshots` an unfinished one marks."""
+    n = h5["snapshot_time"].shape[0]
+    if not int(attribute(h5.attrs, "complete", 1)):
+        n = min(n, int(attribute(h5.attrs, "valid_snapshots", n)))
+    return n
+
+
 def _attrs(obj: Any, skip: tuple[str, ...] = ()) -> dict:
     return {k: _attr(obj.attrs, k) for k in obj.attrs if k not in HIDDEN_ATTRS and k not in skip}
 
@@ -130,9 +144,7 @@ def last_snapshot_time(path: str | os.PathLike) -> float | None:
         with h5py.File(Path(path), "r") as h5:
             if "position" not in h5 or "snapshot_time" not in h5:
                 return None
-            n = h5["snapshot_time"].shape[0]
-            if "complete" in h5.attrs and not int(_attr(h5.attrs, "complete")):
-                n = min(n, int(_attr(h5.attrs, "valid_snapshots")) if "valid_snapshots" in h5.attrs else n)
+            n = valid_snapshots(h5)
             return float(h5["snapshot_time"][n - 1]) if n else None
     except (OSError, KeyError, ValueError):
         return None

@@ -164,3 +164,35 @@ def test_recomputed_metrics_hash_only_the_rewritten_file(tmp_path, monkeypatch):
     assert points.damage(pdir, full=True) is None
     again = json.loads((pdir / points.METRICS).read_text())["metrics"]
     np.testing.assert_array_equal(np.array([again[k] for k in before]), np.array(list(before.values())))
+
+
+@pytest.mark.parametrize("stopped", [False, True], ids=["finished", "unfinished"])
+def test_render_view_of_a_run_is_what_xarray_reads(tmp_path, stopped):
+    """`from_run` (h5py, for the figures and renders) gives the snapshots, particle codes, object names and
+    colours that the xarray Dataset has; an unfinished run only its valid snapshots."""
+    from experiments.render import from_run
+    from experiments.render.source import rgb
+
+    if stopped:
+        with pytest.raises(KeyboardInterrupt):
+            run_scene(_spec(), tmp_path, record=RECORD, checkpoint_every=None, progress=_stop_at(5))
+    else:
+        run_scene(_spec(), tmp_path, record=RECORD, checkpoint_every=None)
+    src = from_run(tmp_path / "run.nc")
+    try:
+        with open_run_file(tmp_path / "run.nc") as ds:
+            assert src.n_frames == ds.sizes["snapshot"] == (3 if stopped else 7)
+            np.testing.assert_array_equal(src.times, ds["snapshot_time"].values)
+            np.testing.assert_array_equal(src.object, ds["object"].values)
+            np.testing.assert_array_equal(src.material, ds["material"].values)
+            assert src.names == list(ds["object_name"].values) == ["block"]
+            assert src.colors == [rgb(c) for c in ds["object_color"].values]
+            assert src.dim == 2 and list(src.size) == list(np.ravel(ds.attrs["domain_size"]))
+            for i in (0, src.n_frames - 1, -1):
+                np.testing.assert_array_equal(src.position(i), ds["position"][i].values)
+                np.testing.assert_array_equal(src.velocity(i), ds["velocity"][i].values)
+                assert src.stress(i) is None  # runs store no stress
+            with pytest.raises(IndexError):  # past the valid snapshots
+                src.position(src.n_frames)
+    finally:
+        src.close()

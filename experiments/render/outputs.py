@@ -97,29 +97,40 @@ def write_ply(path: Path, x: np.ndarray, v: np.ndarray | None, colors: np.ndarra
 
 
 def contact_sheet(path: Path, images: list[np.ndarray], labels: list[str], title: str = "",
-                  columns: int | None = None, panel_width: float = 3.2) -> Path:
-    """Key frames side by side (wrapping after `columns`), each labelled, on the dark background."""
+                  columns: int | None = None, panel_width: float = 3.2, dpi: int = 150) -> Path:
+    """Key frames side by side (wrapping after `columns`), each labelled, on the dark background; each panel
+    `panel_width` inches (at `dpi`) wide. Matplotlib draws the title and the labels; the frames are pasted
+    into that picture (a frame narrower than its panel as it is, a wider one scaled down), which is then
+    written by PIL: 68 frames in 0.5 s, where an axes per frame took 1.9 s."""
+    from PIL import Image
+
     n = len(images)
     columns = columns or min(n, 5)
     rows = int(np.ceil(n / columns))
+    cell = int(round(panel_width * dpi))
     h, w = images[0].shape[:2]
-    panel_h = panel_width * h / w
-    label_h = 0.18 + 0.17 * max(label.count("\n") + 1 for label in labels)  # inches under each panel
-    fig = Figure(figsize=(panel_width * columns, (panel_h + label_h) * rows + (0.45 if title else 0.1)),
-                 dpi=150, facecolor=BACKGROUND)
+    iw = w if w <= cell - 4 else cell - 2 * max(2, round(0.02 * cell))
+    ih = int(round(iw * h / w))
+    label_h = int(round((0.18 + 0.17 * max(label.count("\n") + 1 for label in labels)) * dpi))
+    top = int(round((0.45 if title else 0.1) * dpi))
+    height, width = top + rows * (ih + label_h), cell * columns
+    fig = Figure(figsize=(width / dpi, height / dpi), dpi=dpi, facecolor=BACKGROUND)
     FigureCanvasAgg(fig)
-    top = 1 - (0.45 if title else 0.1) / fig.get_figheight()
     if title:
-        fig.text(0.5, 1 - 0.22 / fig.get_figheight(), title, color=TEXT, ha="center", va="center", fontsize=12)
-    cell_h = top / rows
-    for k, (img, label) in enumerate(zip(images, labels, strict=True)):
+        fig.text(0.5, 1 - 0.5 * top / height, title, color=TEXT, ha="center", va="center", fontsize=12)
+    corners = []
+    for k, label in enumerate(labels):
         r, c = divmod(k, columns)
-        ax = fig.add_axes((c / columns + 0.004, top - (r + 1) * cell_h + (label_h - 0.05) / fig.get_figheight(),
-                           1 / columns - 0.008, cell_h - (label_h - 0.03) / fig.get_figheight()))
-        ax.imshow(img, interpolation="bilinear")  # lanczos looked the same and took 4.1 s against 1.9 for 68 tiles
-        ax.set_axis_off()
-        ax.text(0.5, -0.02, label, transform=ax.transAxes, color=TEXT, ha="center", va="top", fontsize=10,
-                family="monospace")
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, facecolor=BACKGROUND)
-    return Path(path)
+        y0, x0 = top + r * (ih + label_h), c * cell + (cell - iw) // 2
+        corners.append((y0, x0))
+        fig.text((c + 0.5) * cell / width, 1 - (y0 + ih + 0.02 * dpi) / height, label, color=TEXT, ha="center",
+                 va="top", fontsize=10, family="monospace")
+    fig.canvas.draw()
+    sheet = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+    if sheet.shape[:2] != (height, width):  # the figure's size in pixels, rounded by Agg
+        raise RuntimeError(f"contact sheet drawn {sheet.shape[1]}x{sheet.shape[0]}, planned {width}x{height}")
+    for img, (y0, x0) in zip(images, corners, strict=True):
+        if img.shape[:2] != (ih, iw):
+            img = np.asarray(Image.fromarray(img).resize((iw, ih), Image.BILINEAR))
+        sheet[y0:y0 + ih, x0:x0 + iw] = img[..., :3]
+    return write_png(path, sheet)

@@ -35,27 +35,34 @@ class FrameSource:
     title: str = ""
     _positions: list[np.ndarray] = field(default_factory=list, repr=False)
     _velocities: list[np.ndarray | None] = field(default_factory=list, repr=False)
-    _ds: object = field(default=None, repr=False)
+    _h5: object = field(default=None, repr=False)  # the open run file (h5py), snapshots read from it
 
     @property
     def n_frames(self) -> int:
         return len(self.times)
 
+    def _snapshot(self, name: str, i: int) -> np.ndarray | None:
+        if name not in self._h5:
+            return None
+        if not -self.n_frames <= i < self.n_frames:  # the valid snapshots only (an unfinished run's are cut)
+            raise IndexError(f"snapshot {i} of {self.n_frames}")
+        return np.asarray(self._h5[name][i % self.n_frames], float)
+
     def position(self, i: int) -> np.ndarray:
-        if self._ds is not None:
-            return np.asarray(self._ds["position"][i].values, float)
+        if self._h5 is not None:
+            return self._snapshot("position", i)
         return self._positions[i]
 
     def velocity(self, i: int) -> np.ndarray | None:
-        if self._ds is not None:
-            return np.asarray(self._ds["velocity"][i].values, float) if "velocity" in self._ds else None
+        if self._h5 is not None:
+            return self._snapshot("velocity", i)
         return self._velocities[i]
 
     def stress(self, i: int) -> np.ndarray | None:
         """A scalar stress magnitude per particle (Pa) if the run stored `stress`, else None."""
-        if self._ds is None or "stress" not in self._ds:
+        s = self._snapshot("stress", i) if self._h5 is not None else None
+        if s is None:
             return None
-        s = np.asarray(self._ds["stress"][i].values, float)
         if s.ndim == 3:  # a tensor per particle: von Mises-like magnitude of the deviatoric part
             tr = np.trace(s, axis1=1, axis2=2) / s.shape[1]
             dev = s - tr[:, None, None] * np.eye(s.shape[1])
@@ -63,8 +70,8 @@ class FrameSource:
         return s.reshape(len(self.object), -1)[:, 0] if s.ndim > 1 else s
 
     def close(self) -> None:
-        if self._ds is not None:
-            self._ds.close()
+        if self._h5 is not None:
+            self._h5.close()
 
 
 def _spacing_from_scene(scene: dict, dx: float, dim: int) -> float:
@@ -76,23 +83,34 @@ def _spacing_from_scene(scene: dict, dx: float, dim: int) -> float:
 
 
 def from_run(path: str | Path) -> FrameSource:
-    """A lazy view of a stored run (position snapshots are read one at a time)."""
-    from ..storage import open_run_file
+    """A lazy view of a stored run (position snapshots are read one at a time), an unfinished run cut to
+    the snapshots it marks valid. Read through h5py: a few ms to open, where xarray's open through
+    h5netcdf (`open_run_file`) takes about 0.1 s a run file."""
+    from ..run_file_layout import h5_name, h5py
+    from ..run_file_reader import attribute, valid_snapshots
 
-    ds = open_run_file(Path(path))  # an unfinished run cut to its valid frames
-    if "position" not in ds:
-        ds.close()
-        raise ValueError(f"{path}: the run stored no particle positions (record.fields lacks 'position')")
-    scene = json.loads(ds.attrs.get("scene", "{}") or "{}")
-    dim = int(ds.attrs["dim"])
-    names = [str(n) for n in ds["object_name"].values]
-    colors = [rgb(c) for c in ds["object_color"].values] if "object_color" in ds else []
-    return FrameSource(
-        dim=dim, size=np.asarray(ds.attrs["domain_size"], float).reshape(-1),
-        times=np.asarray(ds["snapshot_time"].values, float),
-        object=np.asarray(ds["object"].values, int), material=np.asarray(ds["material"].values, int),
-        names=names, colors=colors or [rgb("#ffffff")] * len(names),
-        spacing=_spacing_from_scene(scene, float(ds.attrs["dx"]), dim), title=str(scene.get("name", "")), _ds=ds)
+    h5 = h5py.File(Path(path), "r")
+    try:
+        if "position" not in h5:
+            raise ValueError(f"{path}: the run stored no particle positions (record.fields lacks 'position')")
+        scene = json.loads(attribute(h5.attrs, "scene", "{}") or "{}")
+        dim = int(attribute(h5.attrs, "dim"))
+        names = [str(n) for n in h5["object_name"].asstr()[()]]
+        stored = h5["object_color"] if "object_color" in h5 else None
+        if stored is not None and h5py.check_string_dtype(stored.dtype) is not None:
+            stored = stored.asstr()
+        colors = [rgb(c) for c in stored[()]] if stored is not None else []
+        src = FrameSource(
+            dim=dim, size=np.asarray(attribute(h5.attrs, "domain_size"), float).reshape(-1),
+            times=np.asarray(h5["snapshot_time"][:valid_snapshots(h5)], float),
+            object=np.asarray(h5[h5_name("object")][()], int), material=np.asarray(h5["material"][()], int),
+            names=names, colors=colors or [rgb("#ffffff")] * len(names),
+            spacing=_spacing_from_scene(scene, float(attribute(h5.attrs, "dx")), dim),
+            title=str(scene.get("name", "")), _h5=h5)
+    except BaseException:
+        h5.close()
+        raise
+    return src
 
 
 def from_particle_sets(sets, size, *, title: str = "", colors=None) -> FrameSource:

@@ -11,7 +11,6 @@ same count). The same arguments always give the same particles.
 from __future__ import annotations
 
 import numpy as np
-from scipy.stats import qmc
 
 from .shapes import Placed
 
@@ -80,6 +79,8 @@ def _poisson(shape, lo, hi, s, rng):
     n = _target(shape, s)
     dim = shape.dim
     radius = s * (0.9 * POISSON_FILL) ** (1.0 / dim)
+    from scipy.stats import qmc  # here: importing scipy.stats takes 0.4 s, and only poisson sampling needs it
+
     for _ in range(4):
         engine = qmc.PoissonDisk(dim, radius=radius, l_bounds=lo, u_bounds=hi, rng=rng)
         pts = _inside(shape, engine.fill_space())

@@ -13,7 +13,6 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.path import Path as MplPath
-from scipy.spatial.transform import Rotation
 
 
 class Shape:
@@ -244,6 +243,8 @@ class Placed:
             a = math.radians(float(self.rotation))
             self.R = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
         else:
+            from scipy.spatial.transform import Rotation  # here: 0.17 s to import, for rotated shapes only
+
             self.R = Rotation.from_euler("xyz", np.asarray(self.rotation, float), degrees=True).as_matrix()
 
     @property
