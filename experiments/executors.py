@@ -180,7 +180,7 @@ class LocalExecutor:
 
     def __init__(self, jobs: int = 1, threads: int | None = None, poll: float = 0.05, *,
                  isolation: str = "warm", timeout: float | None = None, max_points: int = DEFAULT_MAX_POINTS,
-                 max_memory: int = DEFAULT_MAX_MEMORY):
+                 max_memory: int = DEFAULT_MAX_MEMORY, spares: list[WarmWorker] | None = None):
         if isolation not in ISOLATIONS:
             raise ValueError(f"isolation: must be one of {ISOLATIONS}, got {isolation!r}")
         self.jobs = max(1, int(jobs))
@@ -191,12 +191,32 @@ class LocalExecutor:
         self.poll = poll
         self.isolation, self.timeout = isolation, timeout
         self.max_points, self.max_memory = max(1, int(max_points)), int(max_memory)
+        self.spares = spares if spares is not None else []  # prestarted warm workers (experiments.warm.prestart)
+
+    def _worker(self, job: Job) -> WarmWorker:
+        """A warm worker for a slot: a prestarted one if one is alive and fits (pool threads not bound to
+        cores), else a fresh one."""
+        while self.spares:
+            w = self.spares.pop(0)
+            if w.returncode is None and not self.pin:
+                w.threads = self.threads
+                return w
+            w.kill()
+        return WarmWorker(self.threads, job.dir / points.LOG, pin=self.pin)
+
+    def _drop_spares(self) -> None:
+        while self.spares:
+            self.spares.pop().kill()
 
     def run(self, jobs: list[Job], started: Started, finished: Finished) -> None:
-        if self.isolation == "process":
-            self._run_processes(longest_first(jobs), started, finished)
-        else:
-            self._run_warm(longest_first(jobs), started, finished)
+        try:
+            if self.isolation == "process":
+                self._drop_spares()
+                self._run_processes(longest_first(jobs), started, finished)
+            else:
+                self._run_warm(longest_first(jobs), started, finished)
+        finally:
+            self._drop_spares()
 
     def _timed_out(self, job: Job) -> bool:
         return self.timeout is not None and time.monotonic() - job.started > self.timeout
@@ -212,7 +232,7 @@ class LocalExecutor:
                             w = None
                         job = next_job(pending, w.group if w is not None else None)
                         if w is None:
-                            w = slots[i] = WarmWorker(self.threads, job.dir / points.LOG, pin=self.pin)
+                            w = slots[i] = self._worker(job)
                         w.group = job.group
                         w.send(job)
                         started(job)
@@ -442,10 +462,12 @@ class DaskExecutor:
 
 
 def make_executor(kind: str, jobs: int, address: str | None = None, **options: Any) -> LocalExecutor | DaskExecutor:
-    """`options`: threads, isolation, timeout (local only), max_points, max_memory."""
+    """`options`: threads, isolation, timeout and spares (local only), max_points, max_memory."""
     if kind == "local":
         return LocalExecutor(jobs, **options)
     if kind == "dask":
         options.pop("timeout", None)
+        for w in options.pop("spares", None) or []:
+            w.kill()
         return DaskExecutor(jobs, address=address, **options)
     raise ValueError(f"unknown executor {kind!r}")

@@ -110,13 +110,16 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int | None = None, ex
               console: Console | None = None, threads: int | None = None, isolation: str = "warm",
               timeout: float | None = None, max_points: int = DEFAULT_MAX_POINTS,
               max_memory: int = DEFAULT_MAX_MEMORY, plot: bool = True, keep_stale: bool = False,
-              batch: int | str = 1, arch: str = "cpu", started: float | None = None) -> int:
+              batch: int | str = 1, arch: str = "cpu", started: float | None = None,
+              spares: list | None = None) -> int:
     """Run the plan's unfinished points into `out`; 0 if every selected point ended ok (or diverged as
     expected), else 1. `jobs` (default: one per core, at most one per point or batch) points run at once
     with `threads` Taichi threads each (default: cores // jobs); `batch` (an int, or "auto": see
     experiments.batching) points of one structure run together as one batch; see experiments.executors
     for the rest. Points finished by other code (stale) are run again unless `keep_stale`. `started`
-    (time.monotonic(), default: this call) is where the closing time line's wall begins."""
+    (time.monotonic(), default: this call) is where the closing time line's wall begins. `spares`: warm
+    workers prestarted for this sweep (experiments.warm.prestart), used by the local executor's first slots
+    and stopped by it otherwise."""
     started = time.monotonic() if started is None else started
     console = console or make_console()
     batch = parse_batch(batch)
@@ -146,7 +149,7 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int | None = None, ex
         batches = plan_batches(units, batch, slots=jobs or default_jobs(len(todo_points)), arch=arch)
         jobs = jobs or default_jobs(len(batches))
         ex = make_executor(executor, jobs, address, threads=threads, isolation=isolation, timeout=timeout,
-                           max_points=max_points, max_memory=max_memory)
+                           max_points=max_points, max_memory=max_memory, spares=spares)
         todo = []
         for p in todo_points:
             pdir = points.point_dir(out, p.key)
@@ -196,4 +199,6 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int | None = None, ex
             console.print(clock.line(), highlight=False, soft_wrap=True)
         return 1 if len(bad) else 0
     finally:
+        for w in spares or []:  # prestarted workers no slot took (nothing to run, fewer jobs, other executors)
+            w.kill()
         lock.close()

@@ -7,6 +7,8 @@ one long-lived `python -m experiments.worker --serve` (see experiments.worker fo
                                     # (a batch: {"dir", "ended"} as each of its points ended, then
                                     # {"dirs", "statuses", "rss"} once all of them did)
     w.returncode                    # not None once the process is gone (then the held job failed)
+
+    spares = prestart(2)            # workers importing while the sweep is still being planned
 """
 
 from __future__ import annotations
@@ -63,7 +65,7 @@ class WarmWorker:
     thread that lives as long as it does (PDEATHSIG fires when the *thread* that forked a child ends, and a
     Dask task's thread may end before the worker should)."""
 
-    def __init__(self, threads: int | None, log: Path, *, own_thread: bool = False, pin: bool = True):
+    def __init__(self, threads: int | None, log: Path | None, *, own_thread: bool = False, pin: bool = True):
         self.threads = threads
         self.job: Any = None
         self.points = 0
@@ -74,7 +76,7 @@ class WarmWorker:
         env = worker_env(threads, parent=os.getpid(), pin=pin)
         env["SWEEP_REPLY_FD"] = str(write_fd)
         cmd = [sys.executable, "-m", "experiments.worker", "--serve"]
-        with open(log, "ab") as out:
+        with open(log if log is not None else os.devnull, "ab") as out:
             kw = dict(stdin=subprocess.PIPE, stdout=out, stderr=subprocess.STDOUT, env=env, pass_fds=(write_fd,))
             if own_thread:
                 ready: list = []
@@ -178,3 +180,12 @@ class WarmWorker:
             self.proc.stdin.close()
         except OSError:
             pass
+
+
+def prestart(n: int) -> list[WarmWorker]:
+    """`n` warm workers started ahead of their points, to import what every point needs while the sweep is
+    still being planned (about 1.2 s a worker, on cores the planning leaves idle). They are started for a
+    sweep of several points at once (pool threads not bound to cores, MPM_THREADS from this environment;
+    each point's config names its thread count), and write nothing until their first point (their output
+    goes to that point's log)."""
+    return [WarmWorker(None, None, pin=False) for _ in range(max(0, n))]

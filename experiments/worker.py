@@ -296,11 +296,19 @@ def output_to(path: Path):
 
 
 def _warm_up() -> None:
-    """Import what every point needs before the first one arrives (the runtime starts with that point)."""
+    """Import what every point needs before the first one arrives (the runtime starts with that point):
+    the engine, the scene layer, every metric, and xarray with what its first Dataset loads (its chunk
+    managers: dask and more, 0.3 s). About 0.6 s that a prestarted worker spends while the sweep is being
+    planned rather than in its first point."""
+    import xarray as xr
+
     import engine  # noqa: F401
 
-    from . import metrics  # noqa: F401
+    from . import metrics
     from .scene import load_scene  # noqa: F401
+
+    metrics.load_all()
+    xr.Dataset({"warm": ("x", [0.0])})
 
 
 def serve(commands=None, reply_fd: int | None = None) -> int:

@@ -129,7 +129,9 @@ def _harness(tmp: Path, n_points: int, kills: int, seed: int, window: tuple[floa
 
 
 def test_short_kill_harness(tmp_path):
-    stats = _harness(tmp_path, n_points=1, kills=3, seed=13, window=(0.0, 4.0))
+    # kills within about a second of the run file's appearing: the point's own life (a warm start leaves it
+    # about 1 s; the slow harness below also kills while metrics, the summary and the figures are written)
+    stats = _harness(tmp_path, n_points=1, kills=3, seed=13, window=(0.0, 1.0))
     assert stats["kills"] >= 1 and stats["partial_checked"] >= 1, stats
 
 

@@ -156,3 +156,52 @@ def test_dask_executor_keeps_a_warm_engine_process(tmp_path):
                   key=lambda w: w["point_in_process"])
     assert prov[0]["pid"] == prov[1]["pid"] and [w["point_in_process"] for w in prov] == [1, 2]
     assert prov[1]["kernels_compiled"] == 0
+
+
+def _sweep_in_process(tmp_path, monkeypatch, values, spares, **options):
+    """run_sweep of a quick sweep in this process with the given prestarted workers; {E: pid of its worker}."""
+    from sweep_helpers import ROOT
+
+    from experiments.config import load_plan
+    from experiments.sweep import run_sweep
+
+    monkeypatch.setenv("PYTHONPATH", str(ROOT))  # the workers import this checkout
+    monkeypatch.delenv("MPM_THREADS", raising=False)
+    tmp_path.mkdir(exist_ok=True)
+    f = write(tmp_path, experiment(values))
+    assert run_sweep(load_plan(f), tmp_path / "out", spares=spares, plot=False, **options) == 0
+    return {e: provenance(d)["worker"]["pid"] for e, d in by_e(tmp_path / "out").items()}
+
+
+def _gone(pids):
+    return not any(psutil.pid_exists(p) and psutil.Process(p).status() != psutil.STATUS_ZOMBIE for p in pids)
+
+
+def test_prestarted_workers_run_the_first_points_and_none_is_left_behind(tmp_path, monkeypatch):
+    from experiments.warm import prestart
+
+    spares = prestart(2)
+    pids = [w.proc.pid for w in spares]
+    ran = _sweep_in_process(tmp_path, monkeypatch, [1.0e3, 3.0e3, 1.0e4], spares, jobs=2, threads=1)
+    assert set(ran.values()) == set(pids)  # three points, in the two workers started before the sweep
+    assert not spares and _gone(pids)  # both taken, and stopped at the sweep's end
+
+
+def test_a_prestarted_worker_that_died_is_replaced_and_unfitting_ones_are_stopped(tmp_path, monkeypatch):
+    from experiments.warm import prestart
+
+    spares = prestart(2)
+    dead, alive = (w.proc.pid for w in spares)
+    spares[0].kill()
+    ran = _sweep_in_process(tmp_path / "a", monkeypatch, [1.0e3, 3.0e3], spares, jobs=2, threads=1)
+    assert alive in ran.values() and dead not in ran.values() and len(set(ran.values())) == 2
+    # one job: its worker binds its pool threads to the cores, which a prestarted worker was started not to do
+    spares = prestart(2)
+    pids = [w.proc.pid for w in spares]
+    ran = _sweep_in_process(tmp_path / "b", monkeypatch, [1.0e3], spares, jobs=1, threads=1)
+    assert not set(ran.values()) & set(pids) and not spares and _gone(pids)
+    for name, count, options in (("c", 3, {"jobs": 2, "threads": 1}), ("d", 2, {"isolation": "process"})):
+        spares = prestart(count)  # more than the slots; fresh processes per point
+        pids = [w.proc.pid for w in spares]
+        ran = _sweep_in_process(tmp_path / name, monkeypatch, [1.0e3, 3.0e3], spares, **options)
+        assert _gone(pids) and (name == "c") == bool(set(ran.values()) & set(pids))

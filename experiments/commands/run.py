@@ -54,11 +54,32 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def main(args: argparse.Namespace) -> int:
     started = time.monotonic()  # the time line's wall: planning, points and figures
+    executor = args.executor or ("dask" if args.address else "local")
+    spares = _prestart(args, executor)
+    try:
+        return _run(args, executor, started, spares)
+    finally:  # those the sweep did not take (bad input, nothing to run, fewer points than workers)
+        for w in spares:
+            w.kill()
+
+
+def _prestart(args: argparse.Namespace, executor: str) -> list:
+    """Warm workers started before the sweep is planned, so their imports overlap the planning: one per job
+    (--jobs, else one per core) for the local executor's warm workers running several points at once."""
+    from ..executors import cpu_count
+    from ..warm import prestart
+
+    jobs = args.jobs if args.jobs is not None else cpu_count()
+    if executor != "local" or args.isolation != "warm" or jobs < 2 or cpu_count() < 2:
+        return []
+    return prestart(jobs)
+
+
+def _run(args: argparse.Namespace, executor: str, started: float, spares: list) -> int:
     from ..config import load_plan
     from ..resources import check_output_dir
     from ..sweep import run_sweep
 
-    executor = args.executor or ("dask" if args.address else "local")
     if args.address and executor != "dask":
         raise ConfigError("--address needs --executor dask", where="--address")
     for name, value in (("--jobs", args.jobs), ("--threads", args.threads), ("--max-points", args.max_points)):
@@ -76,4 +97,4 @@ def main(args: argparse.Namespace) -> int:
                      address=args.address, only=only, retry_failed=args.retry_failed, threads=args.threads,
                      isolation=args.isolation, timeout=args.timeout, max_points=args.max_points,
                      max_memory=int(args.max_memory * 2**20), plot=not args.no_plot,
-                     keep_stale=args.keep_stale, batch=batch, arch=args.arch, started=started)
+                     keep_stale=args.keep_stale, batch=batch, arch=args.arch, started=started, spares=spares)
