@@ -26,10 +26,10 @@ from experiments import points
 from experiments.storage import open_run_file
 
 
-def _setup(tmp: Path, n_points: int) -> Path:
+def _setup(tmp: Path, n_points: int, count: int = 400, fixed_dt: float = 5.0e-4) -> Path:
     scene = copy.deepcopy(SCENE)
-    scene["time"].update({"duration": 1.0, "fps": 40, "fixed_dt": 5.0e-4})
-    scene["objects"]["block"]["sampling"]["count"] = 400
+    scene["time"].update({"duration": 1.0, "fps": 40, "fixed_dt": fixed_dt})
+    scene["objects"]["block"]["sampling"]["count"] = count
     e = copy.deepcopy(EXPERIMENT)
     e["sweep"] = [{"alias": "E", "path": "objects.block.material.E",
                    "values": [2.0e4 * (1 + i) for i in range(n_points)]}]
@@ -116,8 +116,8 @@ def _compare(a: Path, b: Path) -> None:
     pd.testing.assert_frame_equal(sa[cols], sb[cols])
 
 
-def _harness(tmp: Path, n_points: int, kills: int, seed: int, window: tuple[float, float]) -> dict:
-    f = _setup(tmp, n_points)
+def _harness(tmp: Path, n_points: int, kills: int, seed: int, window: tuple[float, float], **scene) -> dict:
+    f = _setup(tmp, n_points, **scene)
     rng = random.Random(seed)
     stats = _kill_and_check(tmp, f, kills, rng, window)
     r = sweep("run", f, "--out", "out", cwd=tmp, timeout=600)
@@ -137,5 +137,6 @@ def test_short_kill_harness(tmp_path):
 
 @pytest.mark.slow
 def test_kill_harness_twenty_kills(tmp_path):
-    stats = _harness(tmp_path, n_points=4, kills=24, seed=2026, window=(0.0, 5.0))
+    # points long enough (about 6 s of stepping each) for 24 kills to come before the sweep can end
+    stats = _harness(tmp_path, n_points=4, kills=24, seed=2026, window=(0.0, 3.0), count=1600, fixed_dt=2.0e-5)
     assert stats["kills"] >= 20 and stats["partial_checked"] >= 5, stats
