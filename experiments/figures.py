@@ -224,13 +224,8 @@ def contact_sheet_of_sweep(sweep_dir: Path, df, aliases: list[str], path: Path, 
                          title=f"{title}: {shown_points}, snapshots at the same moments")
 
 
-def _metric_figures(df, aliases: list[str], jobs: list[tuple[str, Path]], units: dict[str, str],
-                    title: str) -> list[Path]:
-    return [plot_metric(df, aliases, m, units, path, title) for m, path in jobs]
-
-
 def _beside():
-    """A one-process pool forked from this one, to draw the metric figures while this process draws the
+    """A one-process pool forked from this one, to draw metric figures while this process draws the
     contact sheet (about 2 s each for the main job); None where forking is not safe or would not help: no
     fork start method, one core, or other threads running (a fork copies their locks, not them)."""
     import multiprocessing
@@ -245,7 +240,8 @@ def _beside():
 
 def plot_sweep(sweep_dir: str | os.PathLike, *, sheet: bool = True) -> list[Path]:
     """Write every metric figure and the snapshot contact sheet next to DIR/summary.csv; return their paths.
-    The metric figures are drawn in a second process while this one draws the sheet (where it can fork)."""
+    Where it can fork, a second process draws the metric figures in turn while this one draws the sheet,
+    then this one draws, from the last, those the other has not begun."""
     sweep_dir = Path(sweep_dir)
     meta = load_meta(sweep_dir)
     aliases = list(meta["aliases"])
@@ -255,11 +251,14 @@ def plot_sweep(sweep_dir: str | os.PathLike, *, sheet: bool = True) -> list[Path
     jobs = [(m, sweep_dir / f"{FIGURE_PREFIX}{_safe(m)}.png") for m in metric_columns(df, aliases)] if aliases else []
     pool = _beside() if jobs and sheet else None
     try:
-        pending = pool.submit(_metric_figures, df, aliases, jobs, units, title) if pool is not None else None
-        written = _metric_figures(df, aliases, jobs, units, title) if pending is None else []
+        futures = [pool.submit(plot_metric, df, aliases, m, units, p, title) for m, p in jobs] if pool else []
         path = contact_sheet_of_sweep(sweep_dir, df, aliases, sweep_dir / SHEET_FILE, title) if sheet else None
-        if pending is not None:
-            written = pending.result()
+        mine = len(jobs)  # jobs[mine:] are this process's
+        while mine > 0 and (not futures or futures[mine - 1].cancel()):
+            mine -= 1
+        for m, p in jobs[mine:]:
+            plot_metric(df, aliases, m, units, p, title)
+        written = [f.result() for f in futures[:mine]] + [p for _, p in jobs[mine:]]
     finally:
         if pool is not None:
             pool.shutdown(cancel_futures=True)
