@@ -26,6 +26,7 @@ import taichi as ti
 RENDEZVOUS_SPINS = 20_000_000  # a task gives up waiting for the others after this many polls (~0.1-0.4 s)
 HOLD_SPINS = 200_000  # polls each task goes on for once all are in (~2-5 ms), so the pool's threads stand out
 MIN_RUN_NS = 1_000_000  # a pool thread must have run at least this long in the rendezvous
+ROUNDS = 6  # rendezvous tried, at most, for two in a row that agree
 
 
 def thread_ids() -> set[int]:
@@ -96,18 +97,23 @@ def _busiest(ran: dict[int, int], n: int) -> set[int]:
 def find_pool_threads(n: int, started: set[int]) -> list[int]:
     """The n pool threads among `started`, or [] when they cannot be told apart: the same n threads must
     stand out in two rendezvous in a row (after one that is not counted: the first launches after start-up
-    share the time with Taichi's other threads, one of which ran 12 ms during it)."""
+    share the time with Taichi's other threads, one of which ran 12 ms during it), within ROUNDS rendezvous.
+    One in about eight starts on the 2-core machine had another thread run more than half as long as a pool
+    thread in one of them, which left the pool unpinned when two were all it took."""
     if n < 2 or len(started) < n:
         return []
     kernel, gave_up = _rendezvous_kernel()
     kernel(1)  # compiled (or loaded) first: compiling runs on threads of `started` too
     kernel(n)
     ti.sync()
-    first = _busiest(_ran_in_rendezvous(kernel, n, started), n)
-    second = _busiest(_ran_in_rendezvous(kernel, n, started), n)
-    if gave_up[None] or not first or first != second:
-        return []
-    return sorted(first)
+    last: set[int] = set()
+    for _ in range(ROUNDS):
+        ran = _ran_in_rendezvous(kernel, n, started)
+        now = set() if gave_up[None] else _busiest(ran, n)
+        if now and now == last:
+            return sorted(now)
+        last = now
+    return []
 
 
 def pin_pool_threads(n: int, started: set[int]) -> list[int]:
