@@ -101,7 +101,7 @@ def contact_sheet(path: Path, images: list[np.ndarray], labels: list[str], title
     """Key frames side by side (wrapping after `columns`), each labelled, on the dark background; each panel
     `panel_width` inches (at `dpi`) wide. Matplotlib draws the title and the labels; the frames are pasted
     into that picture (a frame narrower than its panel as it is, a wider one scaled down), which is then
-    written by PIL: 68 frames in 0.5 s, where an axes per frame took 1.9 s."""
+    written by PIL: 68 frames in 0.7-1.0 s, where an axes per frame took 1.9 s."""
     from PIL import Image
 
     n = len(images)
@@ -126,9 +126,10 @@ def contact_sheet(path: Path, images: list[np.ndarray], labels: list[str], title
         fig.text((c + 0.5) * cell / width, 1 - (y0 + ih + 0.02 * dpi) / height, label, color=TEXT, ha="center",
                  va="top", fontsize=10, family="monospace")
     fig.canvas.draw()
-    sheet = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
-    if sheet.shape[:2] != (height, width):  # the figure's size in pixels, rounded by Agg
-        raise RuntimeError(f"contact sheet drawn {sheet.shape[1]}x{sheet.shape[0]}, planned {width}x{height}")
+    drawn = np.asarray(fig.canvas.buffer_rgba())[..., :3]
+    sheet = np.empty((height, width, 3), np.uint8)  # as planned, should Agg round the figure's size
+    sheet[:] = drawn[0, 0]
+    sheet[:drawn.shape[0], :drawn.shape[1]] = drawn[:height, :width]
     for img, (y0, x0) in zip(images, corners, strict=True):
         if img.shape[:2] != (ih, iw):
             img = np.asarray(Image.fromarray(img).resize((iw, ih), Image.BILINEAR))
