@@ -69,12 +69,23 @@ class FramePass:
         part, part_obj, part_ck = self.part, self.part_obj, self.part_ck
         CHECK_COLUMN = tuple(CI[k] for k in CHECK_PARTS)
         CHECK_START = (0.0, 1e30, 1e30, 0.0, 1e30, 1e30, -1e30)  # identity of each part's reduction
+        SUM, MIN, MAX = 0, 1, 2  # how a column's partials combine (start_of: the identity of each)
+        CHECK_OP = tuple(SUM if v == 0 else MIN if v > 0 else MAX for v in CHECK_START)
+        N_PARTS = len(CHECK_PARTS)
 
         @ti.func
         def lower_of(acc, a):
             """min(acc, a) for an accumulator that is never NaN: a NaN `a` leaves it (as ti.min does), in one
             instruction instead of ti.min's three (its NaN handling of both operands)."""
             return ti.select(a < acc, a, acc)
+
+        @ti.func
+        def start_of(op):
+            return ti.cast(ti.select(op == MIN, 1e30, ti.select(op == MAX, -1e30, 0.0)), ti.f64)
+
+        @ti.func
+        def combine(tot, a, op):
+            return ti.select(op == SUM, tot + a, ti.select(op == MIN, ti.min(tot, a), ti.max(tot, a)))
 
         @ti.func
         def upper_of(acc, a):
@@ -170,41 +181,34 @@ class FramePass:
                 w = sel.selected[kw]
                 nb = (n_active[w] + DIAG_BLOCK - 1) // DIAG_BLOCK
                 g0 = w * bpw
-                for i in ti.static(range(N_DIAG)):  # partials in block order (mass, momentum, J range: below)
-                    if ti.static(i not in FROM_PARTS):
-                        tot = ti.cast(0.0, ti.f64)
-                        for b in range(g0, g0 + nb):
-                            if ti.static(i == DI["max_speed"]):
-                                tot = ti.max(tot, part[b, i])
-                            else:
-                                tot += part[b, i]
-                        if ti.static(i == DI["max_speed"]):
-                            tot = ti.sqrt(tot)
-                        frame_buf[w, row, i] = tot
-                    else:
-                        frame_buf[w, row, i] = 0.0
-                for o in range(n_obj_f[w]):
-                    for k in ti.static(range(n_per)):  # mass, m x, m v summed; the box's min and max
-                        tot = ti.cast(ti.static(0.0 if k < 1 + 2 * dim else 1e30 if k < 1 + 3 * dim else -1e30),
-                                      ti.f64)
-                        for b in range(g0, g0 + nb):
-                            if ti.static(k >= 1 + 3 * dim):
-                                tot = ti.max(tot, part_obj[b, o, k])
-                            elif ti.static(k >= 1 + 2 * dim):
-                                tot = ti.min(tot, part_obj[b, o, k])
-                            else:
-                                tot += part_obj[b, o, k]
-                        frame_buf[w, row, N_DIAG + o * n_per + k] = tot
-                for i in ti.static(range(len(CHECK_PARTS))):
-                    tot = ti.cast(ti.static(CHECK_START[i]), ti.f64)
+                # loops over the columns, not unrolled: a few statements to compile where some 30 unrolled
+                # loops took about a second of the frame pass's compiling (cube: 3.2 -> 2.4 s)
+                for i in range(N_DIAG):  # partials in block order (mass, momentum, J range: below)
+                    op = ti.select(i == DI["max_speed"], MAX, SUM)
+                    tot = start_of(op)
                     for b in range(g0, g0 + nb):
-                        if ti.static(i in (0, 3)):
-                            tot += part_ck[b, i]
-                        elif ti.static(i == 6):
-                            tot = ti.max(tot, part_ck[b, i])
-                        else:
-                            tot = ti.min(tot, part_ck[b, i])
-                    frame_buf[w, row, n_out + CHECK_COLUMN[i]] = tot
+                        tot = combine(tot, part[b, i], op)
+                    if i == DI["max_speed"]:
+                        tot = ti.sqrt(tot)
+                    frame_buf[w, row, i] = tot
+                for i in ti.static(FROM_PARTS):
+                    frame_buf[w, row, i] = 0.0
+                for o in range(n_obj_f[w]):
+                    for k in range(n_per):  # mass, m x, m v summed; the box's min and max
+                        op = ti.select(k < 1 + 2 * dim, SUM, ti.select(k < 1 + 3 * dim, MIN, MAX))
+                        tot = start_of(op)
+                        for b in range(g0, g0 + nb):
+                            tot = combine(tot, part_obj[b, o, k], op)
+                        frame_buf[w, row, N_DIAG + o * n_per + k] = tot
+                for i in range(N_PARTS):
+                    op, col = SUM, 0
+                    for t in ti.static(range(N_PARTS)):
+                        if i == t:
+                            op, col = CHECK_OP[t], CHECK_COLUMN[t]
+                    tot = start_of(op)
+                    for b in range(g0, g0 + nb):
+                        tot = combine(tot, part_ck[b, i], op)
+                    frame_buf[w, row, n_out + col] = tot
                 # mass and momentum are the objects' (every particle belongs to one), and the J range that of
                 # the finite particles (a frame with any other fails): one sum per particle fewer each
                 for o in range(n_obj_f[w]):

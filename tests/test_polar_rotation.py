@@ -1,7 +1,8 @@
 """The fixed-corotated rotation R = U V^T without an SVD (engine.materials.polar): the closed form in 2D and
 Newton's polar iteration in 3D agree with the rotation-variant SVD's U V^T, computed in f64 by NumPy, to
-f32 round-off over small strains, large stretches, near-collapse and inverted F (the fallback, one-sided
-Jacobi, included) and stay rotations for degenerate ones;
+f32 round-off over small strains, large stretches, near-collapse and inverted F (the quaternion route
+for inverted and collapsing F included, and on its own for every case) and stay rotations for degenerate
+ones;
 and the corotated stress of a stiff body's tiny strain keeps its digits."""
 
 from functools import cache
@@ -11,14 +12,14 @@ import pytest
 import taichi as ti
 
 from engine import runtime
-from engine.materials.polar import rotation_funcs
+from engine.materials.polar import nearest_rotation3, rotation_funcs
 from engine.materials.strain import strain_funcs
 
 
 @cache
 def _kernel(dim: int, n: int):
     rotation, s = rotation_funcs(dim), strain_funcs(dim)
-    F_in, R_out, R_svd, tau = (ti.Matrix.field(dim, dim, float, n) for _ in range(4))
+    F_in, R_out, R_svd, tau, R_quat = (ti.Matrix.field(dim, dim, float, n) for _ in range(5))
 
     @ti.kernel
     def run(mu: float, lam: float):
@@ -27,17 +28,28 @@ def _kernel(dim: int, n: int):
             U, sig, V = ti.svd(F_in[i])
             R_svd[i] = U @ V.transpose()
             tau[i] = s.corotated_tau(mu, lam, F_in[i], R_out[i])
+            if ti.static(dim == 3):
+                R_quat[i] = nearest_rotation3(F_in[i])
 
-    return run, F_in, R_out, R_svd, tau
+    return run, F_in, R_out, R_svd, tau, R_quat
 
 
 def evaluate(F: np.ndarray, mu: float = 1.0, lam: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(R, Taichi's f32 SVD U V^T, corotated tau) at each F."""
     runtime.init()
-    run, F_in, R_out, R_svd, tau = _kernel(F.shape[1], len(F))
+    run, F_in, R_out, R_svd, tau, _ = _kernel(F.shape[1], len(F))
     F_in.from_numpy(F.astype(np.float32))
     run(mu, lam)
     return tuple(f.to_numpy().astype(np.float64) for f in (R_out, R_svd, tau))
+
+
+def quaternion_route(F: np.ndarray) -> np.ndarray:
+    """nearest_rotation3 at each 3x3 F (as f32), whatever Newton's iteration would have done."""
+    runtime.init()
+    run, F_in, _, _, _, R_quat = _kernel(3, len(F))
+    F_in.from_numpy(F.astype(np.float32))
+    run(1.0, 1.0)
+    return R_quat.to_numpy().astype(np.float64)
 
 
 def svd_rotation(F: np.ndarray) -> np.ndarray:
@@ -94,6 +106,29 @@ def test_rotation_is_the_svd_rotation(dim, case):
     assert err.max() < tol, f"{case}: worst |R - U V^T| = {err.max():.3g} at F = {F[err.argmax()]}"
     np.testing.assert_allclose(np.einsum("kij,kil->kjl", R, R), np.broadcast_to(np.eye(dim), R.shape),
                                atol=3e-5)
+    assert (np.linalg.det(R) > 0).all()
+
+
+def signed_gap(F: np.ndarray) -> np.ndarray:
+    """The smallest sigma_i + sigma_j over the signed singular values: what determines the rotation."""
+    sig = np.linalg.svd(F, compute_uv=False)
+    sig[:, -1] *= np.sign(np.linalg.det(F))
+    dim = F.shape[1]
+    return np.min([sig[:, i] + sig[:, j] for i in range(dim) for j in range(i + 1, dim)], axis=0)
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_quaternion_route_is_the_svd_rotation_to_f32_round_off(case):
+    """The route inverted and collapsing 3D F take (engine.materials.polar.nearest_rotation3), on every case:
+    computed in f64 from the f32 F, it is U V^T of that F to the f32 rounding of the result (3e-8), gaps
+    down to 1e-4 included (Taichi's f32 SVD: 5e-7 for these F, 1e-4 for the inverted ones)."""
+    lo, hi, flip = CASES[case]
+    F = deformations(np.random.default_rng(17), 3, 512, lo, hi, flip).astype(np.float32).astype(np.float64)
+    if flip:  # the inverted set holds nearly ill-determined F
+        assert signed_gap(F).min() < 1e-3
+    R = quaternion_route(F)
+    err = np.abs(R - svd_rotation(F)).max(axis=(1, 2))
+    assert err.max() < 1e-7, f"{case}: worst |R - U V^T| = {err.max():.3g} at F = {F[err.argmax()]}"
     assert (np.linalg.det(R) > 0).all()
 
 

@@ -34,7 +34,7 @@ class Elastic(Elasticity):
 @cache
 def corotated_funcs(dim: int, viscous: bool) -> SimpleNamespace:
     s = strain_funcs(dim)
-    rotation = rotation_funcs(dim)  # R = U V^T, by an SVD only where F is inverted (engine.materials.polar)
+    rotation = rotation_funcs(dim)  # R = U V^T without an SVD (engine.materials.polar)
     tol = change_tol()
 
     @ti.func

@@ -1,4 +1,4 @@
-"""The rotation of the polar decomposition F = R S, without an SVD where it is not needed.
+"""The rotation of the polar decomposition F = R S, without an SVD.
 
 Fixed-corotated elasticity needs only R = U V^T of the rotation-variant SVD (U, V proper rotations, the
 smallest singular value negative for an inverted F), not the singular values. That R is the rotation
@@ -13,18 +13,19 @@ an SVD:
   stops after the step whose change |X_new - X|^2 is below change_tol() (the error left is about its
   square, under the working precision).
 An inverted or nearly degenerate 3D F (det F <= MIN_DET) or one that has not converged after MAX_STEPS
-falls back to Taichi's SVD (rotation variant), so the result is U V^T in every case. (A one-sided Jacobi
-fallback was tried in its place: as exact, but slower to compile than Taichi's SVD, 0.52 s against 0.38 s
-for a kernel of nothing else.) Taichi's 2D SVD is not used at all: for some inverted F it returned a U V^T
-other than the rotation variant's (|R - U V^T| = 2), which the closed form gets right.
+takes the nearest rotation from the quaternion route of `nearest_rotation3` (for any F, in f64), so the
+result is U V^T in every case, and no kernel holds an SVD for it: Taichi's 3x3 SVD, unrolled into the 3D
+substep, made that kernel compile about 2 s longer (the cube's empty-cache start). (A one-sided Jacobi
+SVD was tried first: as exact, but slower to compile than Taichi's.) Taichi's 2D SVD is not used at all:
+for some inverted F it returned a U V^T other than the rotation variant's (|R - U V^T| = 2), which the
+closed form gets right.
 """
 
 import taichi as ti
 
-from .base import svd
-
-MIN_DET = 1e-3  # det F at or below this: the SVD (inversion, near collapse: Newton converges slowly there)
-MAX_STEPS = 12  # a threefold stretch takes 6 steps; past this the SVD takes over
+MIN_DET = 1e-3  # det F at or below this: nearest_rotation3 (inversion, near collapse: Newton is slow there)
+SQUARINGS = 32  # nearest_rotation3's most: M^(2^32) resolves gaps down to ~1e-8 of |F|
+MAX_STEPS = 12  # a threefold stretch takes 6 steps; past this nearest_rotation3 takes over
 
 
 def change_tol() -> float:
@@ -57,6 +58,58 @@ def newton_polar3(F, tol: ti.template()):
             done = 1
             break
     return X, done
+
+
+@ti.func
+def nearest_rotation3(F):
+    """The rotation R maximising tr(R^T F), for any 3x3 F (inverted, collapsed and singular ones included):
+    U V^T of F's rotation-variant SVD where that is unique, and otherwise one of the rotations as near.
+
+    As a unit quaternion q, tr(R(q)^T F) = q^T K q with K the symmetric 4x4 matrix below (Horn 1987), so q
+    is K's dominant eigenvector. K's eigenvalues lie within +-s, s = sqrt(3) |F|_F >= sigma_1 + sigma_2 +
+    sigma_3, so M = (K + s I) / 4s has them in [0, 1/2], the wanted one the largest. M squared and rescaled
+    to unit trace k times is M^(2^k) / tr: it converges to the projection onto that eigenvector (the others
+    fall as (lambda_2 / lambda_1)^(2^k)), whose largest column is q. The loop stops when tr(M^2) is 1 to 1e-12
+    (a projection; about six squarings for a gap of half the spread) or after SQUARINGS (a gap of ~1e-8 of
+    s still resolved; a degenerate top pair leaves a q of that pair, as near as any). In f64: the f32 R is
+    exact to its last bits. The products loop over the entries, not unrolled: a few statements, where
+    Taichi's unrolled SVD here made the 3D substep compile 2 s longer."""
+    G = ti.cast(F, ti.f64)
+    s = ti.sqrt(3.0 * G.norm_sqr())
+    R = ti.Matrix.identity(float, 3)
+    if s > 1e-30:  # else F = 0: every rotation is as near
+        K = ti.Matrix([
+            [G[0, 0] + G[1, 1] + G[2, 2], G[2, 1] - G[1, 2], G[0, 2] - G[2, 0], G[1, 0] - G[0, 1]],
+            [G[2, 1] - G[1, 2], G[0, 0] - G[1, 1] - G[2, 2], G[0, 1] + G[1, 0], G[0, 2] + G[2, 0]],
+            [G[0, 2] - G[2, 0], G[0, 1] + G[1, 0], G[1, 1] - G[0, 0] - G[2, 2], G[1, 2] + G[2, 1]],
+            [G[1, 0] - G[0, 1], G[0, 2] + G[2, 0], G[1, 2] + G[2, 1], G[2, 2] - G[0, 0] - G[1, 1]]], ti.f64)
+        M = (K + s * ti.Matrix.identity(ti.f64, 4)) / (4.0 * s)
+        for _ in range(SQUARINGS):
+            P = ti.Matrix.zero(ti.f64, 4, 4)
+            tr = ti.cast(0.0, ti.f64)
+            for i in range(4):
+                for j in range(4):
+                    acc = ti.cast(0.0, ti.f64)
+                    for k in range(4):
+                        acc += M[i, k] * M[k, j]
+                    P[i, j] = acc
+                tr += P[i, i]
+            for i in range(4):
+                for j in range(4):
+                    M[i, j] = P[i, j] / tr
+            if tr > 1.0 - 1e-12:
+                break
+        j = 0
+        for k in ti.static(range(1, 4)):
+            if M[k, k] > M[j, j]:
+                j = k
+        q = ti.Vector([M[0, j], M[1, j], M[2, j], M[3, j]])
+        q = q / q.norm()
+        w, a, b, c = q[0], q[1], q[2], q[3]
+        R = ti.cast(ti.Matrix([[w * w + a * a - b * b - c * c, 2 * (a * b - w * c), 2 * (a * c + w * b)],
+                               [2 * (a * b + w * c), w * w - a * a + b * b - c * c, 2 * (b * c - w * a)],
+                               [2 * (a * c - w * b), 2 * (b * c + w * a), w * w - a * a - b * b + c * c]]), float)
+    return R
 
 
 @ti.func
@@ -123,8 +176,7 @@ def rotation_funcs(dim: int):
             if F.determinant() > MIN_DET:
                 R, ok = newton_polar3(F, tol)
             if not ok:
-                U, sig, V = svd(F)
-                R = U @ V.transpose()
+                R = nearest_rotation3(F)
         return R
 
     return rotation
