@@ -68,7 +68,7 @@ def build_material_funcs(s) -> SimpleNamespace:  # noqa: C901 - one static branc
                 if ti.static(has_aux[i]):
                     ti.static(auxf[i])[p] = a_new
                 if ti.static(specs[i].plastic):
-                    pw[p] += vol[p] * dW
+                    pw[p] = pw[p] + vol[p] * dW  # a plain store (`+=` on a field is atomic in a parallel loop)
                 c2 = wave_speeds2[i](Fe, Je, a_new, prm)
         return tau, c2
 

@@ -230,7 +230,7 @@ def build_transfer(s, constitutive) -> SimpleNamespace:  # noqa: C901 - the tran
             if ti.static(flip):
                 dv += wt * (g - wall_read(wd, grid_v0, base + offset))
         new_v = held_by_faces(wd, x[p], new_v, dt)
-        x[p] += dt * new_v
+        x[p] = x[p] + dt * new_v  # a plain store: `+=` on a field is an atomic add in a parallel loop
         if ti.static(flip):
             r = flip_ratio[wd]
             new_v = held_by_faces(wd, x[p], r * (v[p] + dv) + (1.0 - r) * new_v, dt)
