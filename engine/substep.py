@@ -1,7 +1,7 @@
 """The substep kernel of one solver: the particles' stress and the grid box they touch, P2G, (image walls:
 fold), grid update with walls, G2P; for every selected world (engine.worlds) with its own dt.
 
-With `Structure.stress_pass` (3D with an SVD) the constitutive update runs in that first pass, fully
+With `Structure.stress_pass` (3D with a costly update) the constitutive update runs in that first pass, fully
 parallel, and leaves P2G only the scatter: the coloured slabs of the CPU scatter are few for a compact body
 (three for a cube 17 nodes across), so work inside them is work the second thread often cannot share.
 Otherwise it stays inside P2G, where it is cheaper.
