@@ -2,11 +2,12 @@
 axis of largest extent; slabs of one parity never write the same grid node, so P2G scatters every other
 slab in parallel, each slab serially by one thread, without atomics.
 
-From REORDER_MIN particles on, binning moves the particles themselves: every per-particle field is
-permuted into slab order, so a slab's particles lie next to each other in memory and P2G, G2P and the
-frame pass read the pool in sequence (900,000 particles in random order read a ~100 MB pool at random:
-1.6x slower). Each slot's `pid` is the particle's own index, by which everything outside the engine knows
-it (engine.readout, the checks). Below it the slots keep their particles and P2G reads them through the
+Binning moves the particles themselves: every per-particle field is permuted into slab order, so a slab's
+particles lie next to each other in memory and P2G, G2P and the frame pass read the pool in sequence
+(900,000 particles in random order read a ~100 MB pool at random: 1.6x slower), and on several threads
+each thread writes the cache lines of its own particles only. Each slot's `pid` is the particle's own
+index, by which everything outside the engine knows it (engine.readout, the checks). A world under
+`reorder_min` particles (a field: a test can raise it) keeps its slots, and P2G reads them through the
 slab-sorted index list `order`.
 
 `Scatter(solver)` holds the binning fields; `build(stencil_base, p2g_particle, particle_state)` compiles
@@ -22,10 +23,11 @@ from . import runtime
 from .owned_schedule import OwnedSchedule
 
 SLAB_WIDTH_2D = 8  # grid nodes per slab of the colored (lock-free) scatter in 2D
-# Particles are moved into slab order only from this many on: below it the pool stays in the caches and the
-# move costs more than it saves (ball into target, 5,771 / 50,804 particles: 0.89 / 0.94x with it; 900,000
-# particles: 1.6-1.9x; the lattice block of the cost curve broke even between 1e5 and 3e5).
-REORDER_MIN = 131072
+# Particles are moved into slab order from this many on: every pool. Measured (tenth session, quiet 2-core
+# machine, same runs against 131,072): 2 threads +4-5 % on mpm128's random pools (mixed, water) and mpm3d,
+# 1 thread +1-2 %; the block drop, the ball into target (5,771 and 50,804 particles) and the cost curve's
+# lattice blocks 0.99-1.01x at 1 and 2 threads (the eighth session's 0.89x for the small ball is gone).
+REORDER_MIN = 0
 
 
 def slab_width(dim: int, stencil: int) -> int:

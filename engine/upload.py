@@ -49,7 +49,7 @@ def upload(sim) -> tuple[np.ndarray, int]:
     s.configure(w, params.astype(fdt), ints, reals)
     s.load(w, xs, vs, ms, vols, objs, kinds, js, n0)
     load_F(sim, fdt)
-    s.scatter.reorder_min[None] = REORDER_MIN  # a cached solver starts from the default (a test may lower it)
+    s.scatter.reorder_min[None] = REORDER_MIN  # a cached solver starts from the default (a test may raise it)
     v2 = max([float(np.max(np.sum(o.velocities**2, axis=1))) for o in sim.objects]
              + [e.speed**2 for e in sim.emitters])
     c0 = max(m.material.p_wave_speed() for m in [*sim.objects, *sim.emitters])

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from engine import Domain, Elastic, Emitter, ParticleSet, Simulation, Water
-from engine.scatter import REORDER_MIN
+
+KEEP = 2**31 - 1  # a reorder_min no pool reaches: the slots stay
 
 
 def block(lo, size, n, material, name):
@@ -51,30 +52,37 @@ def rebin_and_check(sim):
     return axis
 
 
+@pytest.fixture
+def unmoved_build(monkeypatch):
+    """Simulations built in this test keep their slots in the build's binning (every later binning then
+    moves them or not as the test sets `reorder_min`)."""
+    monkeypatch.setattr("engine.upload.REORDER_MIN", KEEP)
+
+
 @pytest.mark.parametrize("move", [False, True])
-def test_rebin_sorts_particles_into_slabs_along_the_widest_axis(move):
-    """Small pools keep their slots (P2G reads them through `order`); from `reorder_min` particles on the
-    particles are moved into slab order (lowered here: a large pool is too slow for the default suite)."""
+def test_rebin_sorts_particles_into_slabs_along_the_widest_axis(move, unmoved_build):
+    """Pools under `reorder_min` keep their slots (P2G reads them through `order`); from it on (every pool by
+    default) the particles are moved into slab order."""
     wide = [block((0.05, 0.05), (0.9, 0.2), (60, 12), Elastic(E=1e5), "plate"),
             block((0.3, 0.4), (0.2, 0.2), (12, 12), Elastic(E=2e5), "drop")]
     sim = Simulation(Domain(dim=2, size=(1.0, 1.0), n_grid=64), wide)
-    sim.solver.scatter.reorder_min[None] = 0 if move else REORDER_MIN
+    sim.solver.scatter.reorder_min[None] = 0 if move else KEEP
     assert rebin_and_check(sim) == 0
     moved = not np.array_equal(sim.solver.pid.to_numpy()[:sim.n_active], np.arange(sim.n_active))
     assert moved == move
     tall = [block((0.05, 0.05), (0.2, 0.9), (12, 60), Elastic(E=1e5), "column")]
     sim = Simulation(Domain(dim=2, size=(1.0, 1.0), n_grid=64), tall)
-    sim.solver.scatter.reorder_min[None] = 0 if move else REORDER_MIN
+    sim.solver.scatter.reorder_min[None] = 0 if move else KEEP
     assert rebin_and_check(sim) == 1
     sim.advance(0.05)  # the particles moved; a fresh binning is again exact
     assert rebin_and_check(sim) == 1
 
 
-def test_moving_the_particles_changes_no_answer_beyond_round_off():
+def test_moving_the_particles_changes_no_answer_beyond_round_off(unmoved_build):
     def run(move):
         sim = Simulation(Domain(dim=2, size=(1.0, 1.0), n_grid=64),  # tall: slabs along y, particles x-major
                          [block((0.05, 0.05), (0.2, 0.9), (12, 60), Elastic(E=1e5), "column")])
-        sim.solver.scatter.reorder_min[None] = 0 if move else REORDER_MIN
+        sim.solver.scatter.reorder_min[None] = 0 if move else KEEP
         sim._rebin()
         n = sim.n_active
         assert np.array_equal(sim.solver.pid.to_numpy()[:n], np.arange(n)) != move  # really moved (or not)
