@@ -25,8 +25,9 @@ from .owned_schedule import OwnedSchedule
 SLAB_WIDTH_2D = 8  # grid nodes per slab of the colored (lock-free) scatter in 2D
 # Particles are moved into slab order from this many on: every pool. Measured (tenth session, quiet 2-core
 # machine, same runs against 131,072): 2 threads +4-5 % on mpm128's random pools (mixed, water) and mpm3d,
-# 1 thread +1-2 %; the block drop, the ball into target (5,771 and 50,804 particles) and the cost curve's
-# lattice blocks 0.99-1.01x at 1 and 2 threads (the eighth session's 0.89x for the small ball is gone).
+# 1 thread +1-2 %; the block drop and the ball into target (5,771 and 50,804 particles) 0.99-1.00x, the
+# cost curve's lattice blocks 1.00-1.05x, at 1 and 2 threads (the eighth session's 0.89x for the small ball
+# is gone).
 REORDER_MIN = 0
 
 
