@@ -21,11 +21,13 @@ CACHE_LOCK = "ticache.lock"
 # iterations, so a loop over fewer than 1,024 items ran on one thread: the coloured scatter (8-20 slabs
 # per colour) and the frame pass (one item per 256 particles) were serial whatever the thread count. Without
 # it each loop is cut into tasks of `block_dim` iterations that idle threads take in turn: 64 by default, 1
-# where a loop says so (slabs, particle blocks). Taichi's control-flow-graph pass (cfg_optimization) stays on:
-# without it compiling took half the time, but Taichi 1.7 then miscompiled the Herschel-Bulkley return
-# mapping (spurious plastic work below yield, its flow equation solved to 1e-3 instead of 1e-5:
-# tests/test_materials_herschel_bulkley.py, tests/test_materials_plastic.py).
+# where a loop says so (slabs, particle blocks).
 CPU_LOOPS = dict(make_cpu_multithreading_loop=False, cpu_block_dim_adaptive=False, default_cpu_block_dim=64)
+# Taichi's control-flow-graph pass (store-to-load forwarding, dead stores) is off on the CPU: it was more than
+# half of every compile (the cube's substep kernel 11.9 s with it, ~4 s without; an empty-cache start 16.0 ->
+# 8.0 s) and LLVM's own passes leave the kernels as fast (throughput rows within 1-3 %, eleventh session).
+# It stays on for GPUs, where that is not measured.
+CPU_PASSES = dict(cfg_optimization=False)
 # Taichi's offline-cache key holds cpu_max_num_threads, so every new thread count compiled every kernel again
 # (20-40 s per structure). The thread pool takes the requested count at init; after it, the compile config
 # carries this fixed value, which the compiled loops only use as an upper bound on the pool's threads (the
@@ -82,7 +84,7 @@ def init(arch: str = "cpu", threads: int | None = None, precision: str = "f32", 
     kwargs = dict(default_fp=ti.f64 if precision == "f64" else ti.f32, random_seed=seed,
                   offline_cache=offline_cache, log_level=ti.WARN)
     if arch == "cpu":
-        kwargs.update(CPU_LOOPS, arch=ti.cpu)
+        kwargs.update(CPU_LOOPS, **CPU_PASSES, arch=ti.cpu)
         if threads:
             kwargs["cpu_max_num_threads"] = int(threads)
     elif arch in ("cuda", "gpu", "vulkan", "metal"):

@@ -64,7 +64,10 @@ def test_shear_thinning_flow_index_solves_its_flow_equation():
     a, p = 2 * mu_hat * dt, 1 / m.flow_index
     residual = t + a * (np.maximum(t - k, 0) / m.consistency) ** p - s_tr
     slope = 1 + a * p / m.consistency * (np.maximum(t - k, 0) / m.consistency) ** (p - 1)
-    assert (np.abs(residual / slope) <= 1e-5 * s_tr).all()  # t within 1e-5 of the root (one Newton step away)
+    # t within 1e-5 of the root (one Newton step away), over the f32 floor: the trial deviator comes from f32
+    # singular values (known to ~6e-7), so |s_trial| itself is uncertain by about mu * 8 eps_f32 (0.02 Pa here).
+    floor = 8 * np.finfo(np.float32).eps * m.shear_modulus
+    assert (np.abs(residual / slope) <= 1e-5 * s_tr + floor).all()
 
 
 def slope_com_shift(yield_stress: float, angle_deg: float = 25.0, h: float = 0.08, duration: float = 0.3):

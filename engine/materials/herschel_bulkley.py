@@ -100,6 +100,7 @@ def funcs(dim: int, viscous: bool) -> SimpleNamespace:
         k = ti.sqrt(2.0 / 3.0) * prm[SIGMA_Y]
         new_b = b
         Fe = F  # below yield: elastic, F unchanged
+        dW = 0.0  # below yield exactly: not b.sum() - new_b.sum(), which fast math may compute two ways
         if s_tr > k:
             t = flowed_norm(s_tr, k, mu * mean, prm, dt)
             new_b = unit_det((t / s_tr) * (b - mean), mean)
@@ -107,12 +108,12 @@ def funcs(dim: int, viscous: bool) -> SimpleNamespace:
             for d in ti.static(range(dim)):
                 new_sig[d, d] = Jf ** (1.0 / dim) * ti.sqrt(new_b[d])
             Fe = U @ new_sig @ V.transpose()
+            dW = ti.max(0.5 * mu * (b.sum() - new_b.sum()), 0.0)  # the isochoric energy the flow released
         t_diag = ti.Matrix.zero(float, dim, dim)
         new_mean = new_b.sum() / dim
         for d in ti.static(range(dim)):
             t_diag[d, d] = mu * (new_b[d] - new_mean) + 0.5 * prm[KAPPA] * (Jf * Jf - 1.0)
-        dW = 0.5 * mu * (b.sum() - new_b.sum())  # the isochoric energy the flow released
-        return U @ t_diag @ U.transpose(), Fe, J, aux, ti.max(dW, 0.0)
+        return U @ t_diag @ U.transpose(), Fe, J, aux, dW
 
     @ti.func
     def energy(F, J, aux, prm):
