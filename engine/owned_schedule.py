@@ -30,6 +30,7 @@ import taichi as ti
 from .substep import G2P_BLOCK
 
 MAX_THREADS = 64
+LINE = 16  # i32 per cache line: each counter and claim on a line of its own (no false sharing)
 UPDATE = 2  # the phases with slab claims: P2G's colours 0 and 1, then the grid update
 
 
@@ -43,14 +44,21 @@ class OwnedSchedule:
         self.gen = ti.field(ti.i32, ())  # the substep's generation number: claims of older ones are void
         self.split = ti.field(ti.i32, MAX_THREADS + 1)  # thread q owns slabs [split[q], split[q + 1])
         n_phases = UPDATE + 1
-        self.claim = ti.field(ti.i32, (n_phases, sc.n_slabs))
-        self.done = ti.field(ti.i32, n_phases)  # slabs finished per phase
-        self.cursor = ti.field(ti.i32, MAX_THREADS)  # each run's next particle (slab order) in G2P
+        self.claim = ti.field(ti.i32, (n_phases, sc.n_slabs, LINE))
+        self.done = ti.field(ti.i32, (n_phases, LINE))  # slabs finished per phase
+        self.cursor = ti.field(ti.i32, (MAX_THREADS, LINE))  # each run's next particle (slab order) in G2P
+        # each thread's slots, a line of them its own (atomics on one shared line made the cores trade it every
+        # block: water 8 % at 2 threads): peak [q, 0..2] = G2P's largest squared speed and squared velocity
+        # gradient, the stress pass's largest squared wave speed; reach [q, 0..3] = the boxes (lo, hi) that G2P's
+        # new positions and the stress pass's particles reach. The substep folds them into the world's.
+        self.peak = ti.field(float, (MAX_THREADS, LINE))
+        self.reach = ti.Vector.field(s.st.dim, ti.i32, (MAX_THREADS, LINE))
 
     def build(self, p2g_slab, update_node, g2p_block):
         """(plan, run): ti.funcs of the substep. plan() (serial) splits the slabs into runs; run(io) is the
         one parallel loop: P2G's colours with p2g_slab(w, sl, io), the grid update update_node(w, node, dt)
-        over the box, then g2p_block(j0, j1, io) for blocks of slab-order positions."""
+        over the box, then g2p_block(j0, j1, io, mine) for blocks of slab-order positions (mine: the thread's
+        slot in peak and reach)."""
         s, sc = self.s, self.sc
         n_threads, gen, split, claim_f, done, cursor = (self.n_threads, self.gen, self.split, self.claim,
                                                         self.done, self.cursor)
@@ -65,7 +73,7 @@ class OwnedSchedule:
                 T = n_threads[None]
                 gen[None] += 1
                 for ph in ti.static(range(UPDATE + 1)):
-                    done[ph] = 0
+                    done[ph, 0] = 0
                 total = slab_start[0, n_slabs]
                 split[0] = 0
                 sl = 0
@@ -77,15 +85,15 @@ class OwnedSchedule:
                     split[q] = sl
                 split[T] = n_slabs
                 for q in range(T):
-                    cursor[q] = slab_start[0, split[q]]
+                    cursor[q, 0] = slab_start[0, split[q]]
 
         @ti.func
         def claimed(phase, sl) -> ti.i32:
-            return ti.atomic_max(claim_f[phase, sl], gen[None]) < gen[None]
+            return ti.atomic_max(claim_f[phase, sl, 0], gen[None]) < gen[None]
 
         @ti.func
         def wait(phase, total):
-            while ti.atomic_add(done[phase], 0) < total:  # an atomic read: every thread's writes are seen
+            while ti.atomic_add(done[phase, 0], 0) < total:  # an atomic read: every thread's writes are seen
                 pass
 
         @ti.func
@@ -116,7 +124,7 @@ class OwnedSchedule:
                 while sl < split[q + 1]:
                     if claimed(phase, sl):
                         slab_rows(sl, body, dt)
-                        ti.atomic_add(done[phase], 1)
+                        ti.atomic_add(done[phase, 0], 1)
                     sl += 1
             wait(phase, n_slabs)
 
@@ -135,16 +143,16 @@ class OwnedSchedule:
                         while sl < split[q + 1]:
                             if claimed(color, sl):
                                 p2g_slab(0, sl, io)
-                                ti.atomic_add(done[color], 1)
+                                ti.atomic_add(done[color, 0], 1)
                             sl += 2
                     wait(color, n_slabs // 2)
                 node_phase(mine, UPDATE, update_node, dt)
                 for k in range(T):
                     q = (mine + k) % T
                     end = slab_start[0, split[q + 1]]
-                    j0 = ti.atomic_add(cursor[q], G2P_BLOCK)
+                    j0 = ti.atomic_add(cursor[q, 0], G2P_BLOCK)
                     while j0 < end:
-                        g2p_block(j0, ti.min(j0 + G2P_BLOCK, end), io)
-                        j0 = ti.atomic_add(cursor[q], G2P_BLOCK)
+                        g2p_block(j0, ti.min(j0 + G2P_BLOCK, end), io, mine)
+                        j0 = ti.atomic_add(cursor[q, 0], G2P_BLOCK)
 
         return plan, run

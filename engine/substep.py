@@ -43,6 +43,8 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
     fold = [folding(d) for d in range(dim)]  # image walls: fold onto the mirrors, one axis after the other
     owned = colored and s.scatter.owned is not None  # one world on several threads (engine.owned_schedule)
     order = s.order
+    ow_peak, ow_reach, ow_threads = ((s.scatter.owned.peak, s.scatter.owned.reach, s.scatter.owned.n_threads)
+                                     if owned else (None, None, None))
 
     @ti.func
     def particle_box(io: ti.template(), target: ti.template(), stress: ti.template()):
@@ -63,10 +65,16 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
                 if ti.static(stress):
                     affine, c2_ = tr.stress_particle(p, dt, D_inv)
                     c2 = ti.max(c2, c2_)
-            ti.atomic_min(target[w, 0], lo)
-            ti.atomic_max(target[w, 1], hi)
-            if ti.static(stress):
-                ti.atomic_max(max_c[w], c2)
+            if ti.static(owned and stress):  # the thread's own slot (a line of its own), folded after the loop
+                q = ti.global_thread_idx() % ow_threads[None]  # (a larger pool shares slots: still atomic)
+                ti.atomic_min(ow_reach[q, 2], lo)
+                ti.atomic_max(ow_reach[q, 3], hi)
+                ti.atomic_max(ow_peak[q, 2], c2)
+            else:
+                ti.atomic_min(target[w, 0], lo)
+                ti.atomic_max(target[w, 1], hi)
+                if ti.static(stress):
+                    ti.atomic_max(max_c[w], c2)
 
     @ti.func
     def empty_box(target: ti.template()):
@@ -97,10 +105,21 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
             max_c[w] = 0.0
             d_inv[w] = D_inv_factor / (dxf[w] * dxf[w])
         if ti.static(s.st.stress_pass):
+            if ti.static(owned):
+                ti.loop_config(serialize=True)
+                for q in range(ow_threads[None]):
+                    ow_peak[q, 2] = 0.0
+                    ow_reach[q, 2] = grid_n[0]
+                    ow_reach[q, 3] = ti.zero(grid_n[0])
             particle_box(io, box, True)
         ti.loop_config(serialize=True)
         for k in range(sel.n_selected[None]):
             w = sel.selected[k]
+            if ti.static(owned and s.st.stress_pass):  # one world: the threads' slots into it
+                for q in range(ow_threads[None]):
+                    box[0, 0] = ti.min(box[0, 0], ow_reach[q, 2])
+                    box[0, 1] = ti.max(box[0, 1], ow_reach[q, 3])
+                    max_c[0] = ti.max(max_c[0], ow_peak[q, 2])
             if ti.static(images):  # a wall node's mirror lies as far inside the face as the node beyond it
                 lo, hi = box[w, 0], box[w, 1]
                 for d in ti.static(range(dim)):
@@ -149,8 +168,9 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
                     body(w, node, io[w, 1])
 
     @ti.func
-    def g2p_block(j0, j1, io: ti.template()):
-        """G2P of the particles at slab-order positions [j0, j1) of world 0 (engine.owned_schedule)."""
+    def g2p_block(j0, j1, io: ti.template(), slot):
+        """G2P of the particles at slab-order positions [j0, j1) of world 0 (engine.owned_schedule); its maxima
+        and box into the thread's slot of the schedule's peak and reach."""
         dt, dx, D_inv = io[0, 1], dxf[0], d_inv[0]
         v2, g2 = 0.0, 0.0
         lo, hi = grid_n[0], ti.zero(grid_n[0])
@@ -161,11 +181,28 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
             if ti.static(not s.st.stress_pass):
                 base, fx = tr.stencil_base(0, x[p])
                 lo, hi = ti.min(lo, base), ti.max(hi, base + S)
-        ti.atomic_max(max_v[0], v2)
-        ti.atomic_max(max_gradv[0], g2)
+        ti.atomic_max(ow_peak[slot, 0], v2)
+        ti.atomic_max(ow_peak[slot, 1], g2)
         if ti.static(not s.st.stress_pass):
-            ti.atomic_min(next_box[0, 0], lo)
-            ti.atomic_max(next_box[0, 1], hi)
+            ti.atomic_min(ow_reach[slot, 0], lo)
+            ti.atomic_max(ow_reach[slot, 1], hi)
+
+    @ti.func
+    def owned_slots(fold: ti.template()):
+        """Before the loop (fold False) every thread's slot set empty; after it (True) folded into world 0's."""
+        ti.loop_config(serialize=True)
+        for q in range(ow_threads[None]):
+            if ti.static(fold):
+                max_v[0] = ti.max(max_v[0], ow_peak[q, 0])
+                max_gradv[0] = ti.max(max_gradv[0], ow_peak[q, 1])
+                if ti.static(not s.st.stress_pass):
+                    next_box[0, 0] = ti.min(next_box[0, 0], ow_reach[q, 0])
+                    next_box[0, 1] = ti.max(next_box[0, 1], ow_reach[q, 1])
+            else:
+                ow_peak[q, 0] = 0.0
+                ow_peak[q, 1] = 0.0
+                ow_reach[q, 0] = grid_n[0]
+                ow_reach[q, 1] = ti.zero(grid_n[0])
 
     plan = run = None
     if owned:
@@ -184,7 +221,9 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
             next_box[w, 1] = ti.zero(grid_n[w])
         if ti.static(owned):  # one loop: scatter, grid update and gather, each thread on its own slabs
             plan()
+            owned_slots(False)
             run(io)
+            owned_slots(True)
         else:
             scatter_update_gather(io)
         ti.loop_config(serialize=True)
