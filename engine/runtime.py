@@ -93,8 +93,9 @@ def init(arch: str = "cpu", threads: int | None = None, precision: str = "f32", 
         raise ValueError(f"arch: must be 'cpu', 'cuda', 'gpu', 'vulkan' or 'metal', got {arch!r}")
     if offline_cache:
         clear_stale_cache_lock()
-    from engine import cpu_pool
+    from engine import cpu_pool, taichi_frontend
 
+    taichi_frontend.memoize_pos_info()  # a third of every first launch's front end (engine.taichi_frontend)
     before = cpu_pool.thread_ids()
     ti.init(**kwargs)
     started = cpu_pool.thread_ids() - before

@@ -1,0 +1,51 @@
+"""Taichi's Python front end, made cheaper where it repeats itself.
+
+Taichi 1.7 turns a kernel's Python AST into its IR on every first launch in a process, cached kernels
+included (the offline cache is keyed on that IR). For every statement it formats a source excerpt for error
+messages (`ASTTransformerContext.get_pos_info`: the line, a caret line under the node, both through
+`textwrap`), and it formats the same excerpts again for every inlined call of a `ti.func` and every
+`ti.static` unrolling: about half of the front end's time. `memoize_pos_info` keeps each excerpt once per
+process, keyed on everything the excerpt is made of (file, offsets, node kind and span, and the source lines
+themselves), so the text, and the IR and cache keys built from it, are what Taichi makes itself.
+"""
+
+from __future__ import annotations
+
+MAX_ENTRIES = 200_000  # about 300 bytes each; cleared when full
+STATS = {"hits": 0, "misses": 0, "mismatches": 0}
+VERIFY = False  # True: every hit is formatted again by Taichi and compared (STATS["mismatches"]; the tests)
+
+
+def memoize_pos_info() -> bool:
+    """Install the memo on Taichi's front end (once); False where its layout is not the one expected."""
+    try:
+        from taichi.lang.ast.ast_transformer_utils import ASTTransformerContext
+    except ImportError:
+        return False
+    original = getattr(ASTTransformerContext, "get_pos_info", None)
+    if original is None or getattr(original, "memoized", False):
+        return original is not None
+    cache: dict = {}
+
+    def get_pos_info(self, node):
+        lo, hi = node.lineno, node.end_lineno
+        body = getattr(node, "body", None)
+        first = body[0].lineno if isinstance(body, list) and body and hasattr(body[0], "lineno") else None
+        key = (self.file, self.lineno_offset, self.indent, self.func.func.__name__, type(node).__name__, lo, hi,
+               node.col_offset, node.end_col_offset, first, tuple(self.src[lo - 1:hi]))
+        msg = cache.get(key)
+        if msg is None:
+            STATS["misses"] += 1
+            if len(cache) >= MAX_ENTRIES:
+                cache.clear()
+            msg = cache[key] = original(self, node)
+        else:
+            STATS["hits"] += 1
+            if VERIFY and original(self, node) != msg:
+                STATS["mismatches"] += 1
+        return msg
+
+    get_pos_info.memoized = True
+    get_pos_info.original = original
+    ASTTransformerContext.get_pos_info = get_pos_info
+    return True
