@@ -22,6 +22,20 @@ import taichi as ti
 from . import runtime
 from .owned_schedule import OwnedSchedule
 
+REBIN_BLOCK = 256  # particles per task of the extent's pass
+
+
+def scratch_rounds(pairs: list) -> list[list[int]]:
+    """The (field, scratch) pairs in rounds that use each scratch at most once: a round's fields move in one
+    gather loop and one copy back (a pair of loops per field cost a pool round trip each, 28 a re-binning)."""
+    rounds: list[list[int]] = []
+    for q, (_, scratch) in enumerate(pairs):
+        free = next((r for r in rounds if all(pairs[k][1] is not scratch for k in r)), None)
+        if free is None:
+            rounds.append(free := [])
+        free.append(q)
+    return rounds
+
 SLAB_WIDTH_2D = 8  # grid nodes per slab of the colored (lock-free) scatter in 2D
 # Particles are moved into slab order from this many on: every pool. Measured (tenth session, quiet 2-core
 # machine, same runs against 131,072): 2 threads +4-5 % on mpm128's random pools (mixed, water) and mpm3d,
@@ -90,6 +104,7 @@ class Scatter:
         s, dim = self.s, self.s.st.dim
         serial = s.serial  # engine.runtime.serial_loops
         pairs = self._scratch(particle_state)
+        rounds = scratch_rounds(pairs)
         x, n_active, max_c, sel, dxf = s.x, s.n_active, s.max_c, s.sel, s.dx
         extent, reorder_min, axis_of = self.extent, self.reorder_min, self.axis
         order, key, slab_start, cursor, n_binned, n_slabs = (self.order, self.key, self.slab_start, self.cursor,
@@ -107,14 +122,16 @@ class Scatter:
                 w = sel.selected[k]
                 extent[w, 0] = ti.Vector([1e30] * dim)
                 extent[w, 1] = ti.Vector([-1e30] * dim)
-            n = sel.most[None]
-            ti.loop_config(serialize=serial)
-            for i in range(sel.span(n)):
-                w, j = sel.item(i, n)
-                if j < n_active[w]:
-                    p = sel.start(w) + j
-                    ti.atomic_min(extent[w, 0], x[p])
-                    ti.atomic_max(extent[w, 1], x[p])
+            n, nb = sel.most[None], sel.blocks(REBIN_BLOCK)
+            ti.loop_config(block_dim=1, serialize=serial)  # the extent: one atomic per block of particles
+            for i in range(sel.span(nb)):  # (one per particle made the threads trade its line every particle)
+                w, b = sel.item(i, nb)
+                lo, hi = ti.Vector([1e30] * dim), ti.Vector([-1e30] * dim)
+                p0 = sel.start(w)
+                for p in range(p0 + b * REBIN_BLOCK, p0 + ti.min(n_active[w], (b + 1) * REBIN_BLOCK)):
+                    lo, hi = ti.min(lo, x[p]), ti.max(hi, x[p])
+                ti.atomic_min(extent[w, 0], lo)
+                ti.atomic_max(extent[w, 1], hi)
             ti.loop_config(serialize=True)
             for k in range(sel.n_selected[None]):
                 w = sel.selected[k]
@@ -125,11 +142,7 @@ class Scatter:
                         axis, widest = d, span[d]
                 axis_of[w] = axis
             ti.loop_config(serialize=serial)
-            for i in range(sel.span(n_slabs)):
-                w, k = sel.item(i, n_slabs)
-                cursor[w, k] = 0
-            ti.loop_config(serialize=serial)
-            for i in range(sel.span(n)):
+            for i in range(sel.span(n)):  # each particle's slab
                 w, j = sel.item(i, n)
                 if j < n_active[w]:
                     p = sel.start(w) + j
@@ -139,39 +152,40 @@ class Scatter:
                         if d == axis_of[w]:
                             k = base[d] // width
                     key[p] = k
-                    ti.atomic_add(cursor[w, k], 1)
-            ti.loop_config(serialize=True)
+            ti.loop_config(serialize=True)  # counted, summed and ordered serially (atomic counts contend)
             for k in range(sel.n_selected[None]):
                 w = sel.selected[k]
+                p0 = sel.start(w)
+                for sl in range(n_slabs):
+                    cursor[w, sl] = 0
+                for j in range(n_active[w]):
+                    cursor[w, key[p0 + j]] += 1
                 slab_start[w, 0] = 0
                 for sl in range(n_slabs):
                     slab_start[w, sl + 1] = slab_start[w, sl] + cursor[w, sl]
                     cursor[w, sl] = slab_start[w, sl]
-                p0 = sel.start(w)
                 for j in range(n_active[w]):
                     p = p0 + j
                     sl = key[p]
                     order[p0 + cursor[w, sl]] = p
                     cursor[w, sl] += 1
-            for q in ti.static(range(len(pairs))):  # every per-particle field into slab order
-                ti.loop_config(serialize=serial)
+            for r in ti.static(range(len(rounds))):  # every per-particle field into slab order, in rounds of
+                ti.loop_config(serialize=serial)  # fields with scratches of their own: a gather and a copy back
                 for i in range(sel.span(n)):  # (worlds under reorder_min move nothing: j < 0 below)
                     w, j = sel.item(i, n)
                     if j < ti.select(n_active[w] >= reorder_min[None], n_active[w], 0):
                         p = sel.start(w) + j
-                        pairs[q][1][p] = pairs[q][0][order[p]]
+                        for q in ti.static(rounds[r]):
+                            pairs[q][1][p] = pairs[q][0][order[p]]
                 ti.loop_config(serialize=serial)
                 for i in range(sel.span(n)):
                     w, j = sel.item(i, n)
                     if j < ti.select(n_active[w] >= reorder_min[None], n_active[w], 0):
                         p = sel.start(w) + j
-                        pairs[q][0][p] = pairs[q][1][p]
-            ti.loop_config(serialize=serial)
-            for i in range(sel.span(n)):  # moved: slot j is the j-th of the slab order
-                w, j = sel.item(i, n)
-                if j < ti.select(n_active[w] >= reorder_min[None], n_active[w], 0):
-                    p = sel.start(w) + j
-                    order[p] = p
+                        for q in ti.static(rounds[r]):
+                            pairs[q][0][p] = pairs[q][1][p]
+                        if ti.static(r == len(rounds) - 1):
+                            order[p] = p  # moved: slot j is the j-th of the slab order
             ti.loop_config(serialize=True)
             for k in range(sel.n_selected[None]):
                 w = sel.selected[k]

@@ -103,3 +103,19 @@ def test_emitted_particles_are_binned_once_rebinned():
     sim.solver.scatter.reorder_min[None] = 0  # emitted particles moved too
     rebin_and_check(sim)
     assert np.all(np.diff(sim.static_particle_data()["birth"][:sim.n_active]) >= 0)  # particles in birth order
+
+
+def test_scratch_rounds_move_each_field_once_with_no_scratch_twice_in_a_round():
+    """The re-binning moves fields in rounds, one gather loop each: two fields sharing a scratch in one round
+    would overwrite each other's gathered values."""
+    from engine.scatter import scratch_rounds
+
+    a, b, c = object(), object(), object()  # three scratches
+    fields = [object() for _ in range(7)]
+    pairs = list(zip(fields, [a, a, b, a, c, b, a], strict=True))
+    rounds = scratch_rounds(pairs)
+    assert sorted(q for r in rounds for q in r) == list(range(7))
+    for r in rounds:
+        scratches = [id(pairs[q][1]) for q in r]
+        assert len(scratches) == len(set(scratches))
+    assert len(rounds) == 4  # scratch a is shared by four fields: four rounds, not seven
