@@ -20,6 +20,7 @@ run in one serial loop in the order of the two colours, so P2G is compiled once 
 import taichi as ti
 
 from . import runtime
+from .owned_rebin import OwnedRebin
 from .owned_schedule import OwnedSchedule
 
 REBIN_BLOCK = 256  # particles per task of the extent's pass
@@ -191,7 +192,7 @@ class Scatter:
                 w = sel.selected[k]
                 n_binned[w] = n_active[w]
 
-        self.rebin = rebin
+        self.rebin = OwnedRebin(self).build(stencil_base, pairs, rounds) if self.owned is not None else rebin
         half = n_slabs // 2
 
         @ti.func

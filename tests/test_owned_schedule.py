@@ -3,7 +3,8 @@ as one loop with each thread on its own slabs (engine.owned_schedule). Which thr
 what must change nothing: the results are those of one thread to the bit, in 2D and 3D, with image walls
 (pinned threads, the pool's own schedule), when the pool's threads are not pinned, and when there are more runs
 of slabs than threads to own them (the runs nobody owns are all taken over by the others: the path a late
-or missing thread leaves to them). Each case runs in its own process (one Taichi runtime per process)."""
+or missing thread leaves to them), and with the particles left in their slots at re-binning (engine.owned_rebin
+sorts only the index list then). Each case runs in its own process (one Taichi runtime per process)."""
 
 import json
 import os
@@ -18,7 +19,7 @@ SCRIPT = """
 import json, sys
 import numpy as np
 from engine import Domain, Elastic, Numerics, ParticleSet, Simulation, Snow, Water, runtime
-threads, runs, dim, boundary = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
+threads, runs, dim, boundary, keep = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]), sys.argv[4], sys.argv[5]
 n = 10 if dim == 2 else 6
 g = (np.arange(n) + 0.5) / n * 0.25
 lattice = np.stack([a.ravel() for a in np.meshgrid(*([g] * dim), indexing="ij")], axis=1)
@@ -27,6 +28,9 @@ def at(*corner):
 objects = [ParticleSet("jelly", at(0.15, 0.5), Elastic(E=2e4), volume=0.25 ** dim),
            ParticleSet("snow", at(0.6, 0.5), Snow(E=1.4e5), volume=0.25 ** dim),
            ParticleSet("water", at(0.35, 0.15), Water(), volume=0.25 ** dim)]
+if keep == "1":  # every re-binning sorts the index list and leaves the particles in their slots
+    import engine.upload  # (the value every upload starts a solver from)
+    engine.upload.REORDER_MIN = 2**31 - 1
 sim = Simulation(Domain(dim=dim, size=(1.0,) * dim, n_grid=32 if dim == 2 else 16), objects,
                  numerics=Numerics(boundary=boundary), threads=threads)
 frames = list(sim.frames(0.04, 100.0))
@@ -35,16 +39,19 @@ if owned is not None and runs:  # more runs of slabs than pool threads from here
     owned.n_threads[None] = runs
 frames += list(sim.frames(0.08, 100.0))
 x = sim.particles(("x", "v"))
+slab_order = sim.solver.scatter.order.to_numpy()[:sim.n_active]
 print(json.dumps({"x": x["x"][:sim.n_active].tolist(), "v": x["v"][:sim.n_active].tolist(),
                   "energy": [f.diagnostics["total"] for f in frames], "owned": owned is not None,
-                  "pinned": runtime.info()["pinned_cpus"]}))
+                  "pinned": runtime.info()["pinned_cpus"],
+                  "moved": bool((slab_order == np.arange(sim.n_active)).all())}))
 """
 
 
-def run(threads: int, runs: int = 0, dim: int = 2, boundary: str = "nodes", pin: bool = True) -> dict:
+def run(threads: int, runs: int = 0, dim: int = 2, boundary: str = "nodes", pin: bool = True,
+        keep: bool = False) -> dict:
     env = dict(os.environ, PYTHONPATH=str(ROOT), MPM_PIN_THREADS="1" if pin else "0")
     env.pop("MPM_THREADS", None)
-    r = subprocess.run([sys.executable, "-c", SCRIPT, str(threads), str(runs), str(dim), boundary],
+    r = subprocess.run([sys.executable, "-c", SCRIPT, str(threads), str(runs), str(dim), boundary, str(int(keep))],
                        capture_output=True, text=True, env=env, cwd=ROOT, timeout=900)
     assert r.returncode == 0, r.stderr[-3000:]
     return json.loads(r.stdout.strip().splitlines()[-1])
@@ -78,3 +85,12 @@ def test_unpinned_threads_and_runs_nobody_owns_change_nothing():
     orphaned = run(2, runs=5)  # five runs of slabs, two threads: three runs are all taken over
     assert orphaned["owned"]
     assert same(one, orphaned)
+
+
+@multicore
+def test_particles_left_in_their_slots_change_nothing_either():
+    one, two = run(1, keep=True), run(2, keep=True)
+    assert two["owned"]
+    assert not one["moved"] and not two["moved"]  # P2G read the particles through the slab-sorted index list
+    assert same(one, two)
+    assert run(2)["moved"]  # (by default the particles are moved: the index list is the identity)
