@@ -36,6 +36,7 @@ class FastKernel:
         self._primal = getattr(kernel, "_primal", None)
         self._contexts: dict[tuple, tuple] = {}  # array ids -> (context, compiled, program, setters, arrays)
         self._kinds = self._argument_kinds()
+        self._arrays_at = tuple(i for i, k in enumerate(self._kinds or ()) if k == "array")
 
     def _argument_kinds(self) -> tuple[str, ...] | None:
         """'int', 'float' or 'array' per argument; None when some argument cannot take the fast path."""
@@ -67,7 +68,8 @@ class FastKernel:
         kinds = self._kinds
         if kinds is None or len(args) != len(kinds):
             return self.kernel(*args)
-        key = tuple(id(a) for a, k in zip(args, kinds, strict=True) if k == "array")
+        at = self._arrays_at  # the arrays' ids (a generator for one array cost a microsecond a launch)
+        key = (id(args[at[0]]),) if len(at) == 1 else tuple(id(args[i]) for i in at)
         entry = self._contexts.get(key)
         if entry is None:
             if len(self._contexts) >= MAX_CONTEXTS:  # the arrays of a finished simulation: let them go

@@ -42,11 +42,15 @@ class StepStats:
     wall: float = 0.0  # s of wall time spent stepping (substeps and their checks)
 
     def add(self, dt: float, c: float, v: float, dx: float) -> None:
-        self.substeps += 1
-        self.dt_min = min(self.dt_min, dt)
-        self.dt_max = max(self.dt_max, dt)
-        self.cfl_wave = max(self.cfl_wave, c * dt / dx)
-        self.cfl_advective = max(self.cfl_advective, v * dt / dx)
+        self.substeps += 1  # (comparisons rather than min and max: the same values, a third of the time)
+        if dt < self.dt_min:
+            self.dt_min = dt
+        if dt > self.dt_max:
+            self.dt_max = dt
+        if (wave := c * dt / dx) > self.cfl_wave:
+            self.cfl_wave = wave
+        if (advective := v * dt / dx) > self.cfl_advective:
+            self.cfl_advective = advective
 
 
 @dataclass
@@ -97,6 +101,10 @@ class Simulation:
         self.grid_shape, self.n_objects = grid, n_obj
         self.sizes = Sizes(capacity=capacity, grid=grid, n_objects=n_obj)
         self.capacity, self.n_initial = capacity, n0
+        # the substep loop's constants (Python work per substep is host time the cores wait through)
+        self._dx = domain.dx
+        self._colored = self.structure.scatter == "colored"
+        self._slab_budget = slab_budget(dim, self.numerics.stencil)
         self.solver, self.world = None, 0
         if attach:  # attach=False: fields come later, from engine.batch.Batch (a world of a batched solver)
             self.attach(get_solver(self.structure, self.sizes), 0)
@@ -161,8 +169,8 @@ class Simulation:
         return self._n_active
 
     def _next_dt(self, t_end: float) -> tuple[float, float, float]:
-        tc, dx = self.time_cfg, self.domain.dx
-        c2, v2, g2 = self._maxima
+        tc, dx = self.time_cfg, self._dx
+        c2, v2, g2 = self._maxima.tolist()  # Python floats: NumPy scalars make each operation below slower
         c, v = math.sqrt(max(c2, 0.0)), math.sqrt(max(v2, 0.0))
         if tc.fixed_dt is not None:
             dt = tc.fixed_dt
@@ -214,15 +222,14 @@ class Simulation:
     def _needs_rebin(self, v: float, dt: float) -> bool:
         """Whether to re-bin before this substep: before particles could have crossed into another slab's
         writing range."""
-        if self.structure.scatter != "colored":
+        if not self._colored:
             return False
-        dx = self.domain.dx
+        dx = self._dx
         self._travel += v * self._last_dt / dx
         unbinned = self._n_active - self._n_binned  # emitted since; the substep scatters them with atomics,
         # compiled only where a scene has emitters (engine.substep): without, every particle is binned first
-        allowed = 0.1 * self.n_active if self.structure.emitters else 0
-        budget = slab_budget(self.domain.dim, self.numerics.stencil)
-        return self._travel + 2.0 * v * dt / dx > budget or unbinned > allowed
+        allowed = 0.1 * self._n_active if self.emitters else 0
+        return self._travel + 2.0 * v * dt / dx > self._slab_budget or unbinned > allowed
 
     def _plan_substep(self, t_end: float) -> tuple[float, float, float, bool]:
         """(dt, wave speed, particle speed, whether to re-bin first) of the next substep towards t_end;
@@ -236,7 +243,7 @@ class Simulation:
         """The host's record of a substep of dt (the squared maxima it wrote); True when the checks are due."""
         self._maxima = maxima
         self._last_dt = dt
-        stats.add(dt, c, v, self.domain.dx)
+        stats.add(dt, c, v, self._dx)
         self.t += dt
         self.step_count += 1
         return self.step_count % self.time_cfg.check_every == 0
