@@ -192,6 +192,7 @@ class LocalExecutor:
         self.isolation, self.timeout = isolation, timeout
         self.max_points, self.max_memory = max(1, int(max_points)), int(max_memory)
         self.spares = spares if spares is not None else []  # prestarted warm workers (experiments.warm.prestart)
+        self.leaving: list[WarmWorker] = []  # told to exit after the sweep, not waited for yet (`wait_closed`)
 
     def _worker(self, job: Job) -> WarmWorker:
         """A warm worker for a slot: a prestarted one if one is alive and fits (pool threads not bound to
@@ -243,9 +244,18 @@ class LocalExecutor:
                     if w is not None and w.busy:
                         slots[i] = self._check_worker(w, pending, finished)
         finally:  # interrupted (or done): stop the workers; a held point stays unfinished
-            for w in slots:
-                if w is not None:
-                    w.terminate() if w.busy else w.close()
+            for w in slots:  # an idle one exits on its own (Taichi writing its kernel cache, ~0.2 s) while the
+                if w is not None:  # summary and figures are made: `wait_closed` waits for it then
+                    if w.busy:
+                        w.terminate()
+                    else:
+                        w.release()
+                        self.leaving.append(w)
+
+    def wait_closed(self) -> None:
+        """Wait for the workers told to exit at the end of `run` (each killed after 10 s)."""
+        while self.leaving:
+            self.leaving.pop(0).close()
 
     def _check_worker(self, w: WarmWorker, pending: list[Job], finished: Finished) -> WarmWorker | None:
         """Look at a busy worker: finished, dead, timed out or still running. The worker, or None if gone."""
@@ -459,6 +469,9 @@ class DaskExecutor:
             client.close()
             if cluster is not None:
                 cluster.close()
+
+    def wait_closed(self) -> None:
+        """Nothing to wait for: the cluster is closed at the end of `run`."""
 
 
 def make_executor(kind: str, jobs: int, address: str | None = None, **options: Any) -> LocalExecutor | DaskExecutor:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import fcntl
 import os
+import threading
 import time
 from collections.abc import Mapping
 from pathlib import Path
@@ -35,6 +36,30 @@ from .summary import BAD, SWEEP_FILE, final_status, load_meta, table, write_summ
 from .warm import DEFAULT_MAX_MEMORY, DEFAULT_MAX_POINTS
 
 LOCK = ".sweep.lock"
+
+
+def _preload(plot: bool) -> threading.Thread:
+    """Import what the summary and the figures use on a thread while the points run, rather than after the
+    last one, when a core would wait for it: xarray and its netCDF engine, the array libraries xarray
+    imports at its first variable to know their types (dask, scipy.sparse: 650 modules, 0.5 s) and at its
+    first write to find a dask scheduler (distributed: 0.27 s), the metrics, matplotlib."""
+    def load() -> None:
+        import distributed  # noqa: F401
+        import h5netcdf  # noqa: F401
+        import numpy as np
+        import xarray
+
+        from .metrics import load_all
+
+        xarray.Variable("x", np.zeros(1))
+        xarray.backends.list_engines()  # the engines' discovery, done at a first open or write
+        load_all()
+        if plot:
+            from . import figures  # noqa: F401
+
+    thread = threading.Thread(target=load, name="preload", daemon=True)
+    thread.start()
+    return thread
 
 
 def _lock(out: Path):
@@ -132,6 +157,7 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int | None = None, ex
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     lock = _lock(out)
+    ex = None
     try:
         code = code_digest()
         meta = {**plan.to_dict(), "code": code, "updated": now()}
@@ -171,6 +197,7 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int | None = None, ex
         expected = {p.key: p.expected for p in plan.points}
         metric_cols = [m.column for m in plan.experiment.metrics]
         clock = SweepClock(jobs, started)
+        preload = _preload(plot) if todo else None
         if todo:
             with SweepProgress(len(todo), metric_cols, console) as prog:
                 def finished(job: Job, done: dict) -> None:
@@ -178,6 +205,8 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int | None = None, ex
                     prog.finished(job, done, final_status(done, expected[job.key]), expected[job.key])
 
                 ex.run(units_to_run, prog.started, finished)
+        if preload is not None:
+            preload.join()  # (done long before, unless the points took under a second)
         write_summary(out, meta)
         df = table(out, load_meta(out))
         keys = {p.key for p in selected}
@@ -195,10 +224,13 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int | None = None, ex
             t_fig = time.monotonic()
             console.print(escape(plot_after_run(out)), highlight=False, soft_wrap=True)
             clock.figures = time.monotonic() - t_fig
+        ex.wait_closed()  # the workers' exits, begun at the end of the points, overlapped all of the above
         if todo:  # last: where the command's time went, the figures included
             console.print(clock.line(), highlight=False, soft_wrap=True)
         return 1 if len(bad) else 0
     finally:
+        if ex is not None:  # (an error after the points: their workers are still waited for)
+            ex.wait_closed()
         for w in spares or []:  # prestarted workers no slot took (nothing to run, fewer jobs, other executors)
             w.kill()
         lock.close()

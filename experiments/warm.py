@@ -145,12 +145,16 @@ class WarmWorker:
         """Due for recycling: ran `max_points` points or grew past `max_memory` bytes."""
         return self.points >= max_points or self.rss > max_memory
 
-    def close(self, timeout: float = 10.0) -> None:
-        """Let it exit (stdin closed); kill it if it does not within `timeout` s."""
+    def release(self) -> None:
+        """Tell it to exit (stdin closed) without waiting: `close` waits for it later."""
         try:
             self.proc.stdin.close()
         except OSError:
             pass
+
+    def close(self, timeout: float = 10.0) -> None:
+        """Let it exit (stdin closed); kill it if it does not within `timeout` s."""
+        self.release()
         try:
             self.proc.wait(timeout=timeout)
         except subprocess.TimeoutExpired:

@@ -68,10 +68,10 @@ def register(name: str, *, units: str | Mapping[str, str] = "1") -> Callable:
 def load_all() -> dict[str, Metric]:
     """Import every module of this package (once) so that their metrics are registered."""
     global _LOADED
-    if not _LOADED:
-        _LOADED = True
-        for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
+    if not _LOADED:  # (flagged once all are in: a second thread meanwhile imports them too, under the import
+        for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):  # lock, not a part)
             importlib.import_module(f"{__name__}.{info.name}")
+        _LOADED = True
     return REGISTRY
 
 
