@@ -205,3 +205,24 @@ def test_a_prestarted_worker_that_died_is_replaced_and_unfitting_ones_are_stoppe
         pids = [w.proc.pid for w in spares]
         ran = _sweep_in_process(tmp_path / name, monkeypatch, [1.0e3, 3.0e3], spares, **options)
         assert _gone(pids) and (name == "c") == bool(set(ran.values()) & set(pids))
+
+
+def test_workers_leave_their_compiled_kernels_in_the_cache_for_the_next_run(tmp_path):
+    """Workers exit without Python's teardown (experiments.worker.leave), but Taichi's program is finalized
+    first: its offline cache has the kernels and their index, and a later run in fresh processes loads them
+    all (it writes no kernel of its own)."""
+    cache = tmp_path / "kernels"
+    cache.mkdir()
+    e = {**env(), "TI_OFFLINE_CACHE_FILE_PATH": str(cache)}
+    f = write(tmp_path, experiment([1.0e3, 3.0e3]))
+    for out, isolation in (("first", "warm"), ("again", "process")):
+        r = subprocess.run([sys.executable, "-m", "experiments.cli", "run", str(f), "--out", out, "--jobs", "1",
+                            "--isolation", isolation, "--no-plot"], cwd=tmp_path, env=e, capture_output=True,
+                           text=True, timeout=300)
+        assert r.returncode == 0, r.stderr[-3000:]
+        kernels = sorted(p.name for p in cache.glob("*.tic"))
+        assert (cache / "ticache.tcb").is_file()  # the index, written when the program is finalized
+        assert len(kernels) >= 10
+        if out == "first":
+            first = kernels
+    assert kernels == first  # nothing compiled again
