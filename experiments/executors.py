@@ -35,9 +35,16 @@ from . import points
 from .errors import StorageError, disk_fault
 from .provenance import now
 from .storage import write_json_atomic, write_text_atomic
-from .warm import DEFAULT_MAX_MEMORY, DEFAULT_MAX_POINTS, WarmWorker, exit_message, point_command, worker_env
+from .warm import (
+    DEFAULT_MAX_MEMORY,
+    DEFAULT_MAX_POINTS,
+    ISOLATIONS,
+    WarmWorker,
+    exit_message,
+    point_command,
+    worker_env,
+)
 
-ISOLATIONS = ("warm", "process")
 Started = Callable[["Job"], None]
 Finished = Callable[["Job", dict], None]
 LOG_TAIL = 4000

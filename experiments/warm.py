@@ -24,6 +24,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+ISOLATIONS = ("warm", "process")  # `sweep run --isolation`: warm workers, or one fresh process per point
 DEFAULT_MAX_POINTS = 100  # points a warm worker runs before it is recycled
 DEFAULT_MAX_MEMORY = 4 * 2**30  # bytes of resident memory past which a warm worker is recycled
 

@@ -7,9 +7,8 @@ import time
 
 from ..batching import ARCHES, parse_batch
 from ..errors import ConfigError
-from ..executors import ISOLATIONS
 from ..overrides import parse_sets
-from ..warm import DEFAULT_MAX_MEMORY, DEFAULT_MAX_POINTS
+from ..warm import DEFAULT_MAX_MEMORY, DEFAULT_MAX_POINTS, ISOLATIONS
 
 
 def register(sub: argparse._SubParsersAction) -> None:

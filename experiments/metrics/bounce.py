@@ -8,12 +8,15 @@ the first contact. Times are interpolated between frames.
 from __future__ import annotations
 
 import json
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
 from . import register
 from .geometry import object_index, object_particles, snapshot_positions
+
+if TYPE_CHECKING:  # (only in annotations: planning a sweep imports every metric, not xarray)
+    import xarray as xr
 
 
 def _gravity(run: xr.Dataset) -> float:

@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import xarray as xr
 
 from . import register
 from .bounce import bounce_height
 from .geometry import fragments as find_fragments
 from .geometry import initial_spacing, object_index, object_particles, snapshot_positions
+
+if TYPE_CHECKING:  # (only in annotations: planning a sweep imports every metric, not xarray)
+    import xarray as xr
 
 
 @register("fragments", units={"count": "1", "spread": "1", "largest": "1"})

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import xarray as xr
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
+
+if TYPE_CHECKING:  # (only in annotations: planning a sweep imports every metric, not xarray)
+    import xarray as xr
 
 
 def object_index(run: xr.Dataset, name: str) -> int:
@@ -26,6 +28,8 @@ def snapshot_positions(run: xr.Dataset, index: int) -> np.ndarray:
 
 def initial_spacing(run: xr.Dataset, mask: np.ndarray) -> float:
     """Mean particle spacing of the object at the first snapshot: (V / N)^(1/d) from the nearest neighbours."""
+    from scipy.spatial import cKDTree  # (here: planning a sweep imports every metric module, not scipy)
+
     x0 = snapshot_positions(run, 0)[mask]
     x0 = x0[np.isfinite(x0).all(axis=1)]
     dist, _ = cKDTree(x0).query(x0, k=2)
@@ -34,6 +38,9 @@ def initial_spacing(run: xr.Dataset, mask: np.ndarray) -> float:
 
 def fragments(points: np.ndarray, link: float, min_size: int = 1) -> list[np.ndarray]:
     """Connected groups of points closer than `link`, largest first; groups under `min_size` dropped."""
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
     points = points[np.isfinite(points).all(axis=1)]
     if len(points) == 0:
         return []

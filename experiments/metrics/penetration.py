@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import json
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
 from . import register
 from .geometry import fragments, initial_spacing, object_index, object_particles, snapshot_positions
+
+if TYPE_CHECKING:  # (only in annotations: planning a sweep imports every metric, not xarray)
+    import xarray as xr
 
 
 def _ball_series(run: xr.Dataset, ball: str):

@@ -8,11 +8,14 @@ from __future__ import annotations
 
 import json
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
 from . import register
+
+if TYPE_CHECKING:  # (only in annotations: planning a sweep imports every metric, not xarray)
+    import xarray as xr
 
 
 def scene_object(run: xr.Dataset, object: str | None = None) -> tuple[dict, int, dict]:

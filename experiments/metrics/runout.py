@@ -8,11 +8,15 @@ is sampled), the way a deposit's edge is read off a photograph or a profile gaug
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import xarray as xr
 
 from . import register
 from .pool import scene_object
+
+if TYPE_CHECKING:  # (only in annotations: planning a sweep imports every metric, not xarray)
+    import xarray as xr
 
 
 def thickness_profile(x: np.ndarray, volume: float, bin_width: float, x_max: float) -> tuple[np.ndarray, np.ndarray]:

@@ -7,10 +7,14 @@ relative to |K0| + |G0| + |E0| (G measured from y = 0, the floor).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import xarray as xr
 
 from . import register
+
+if TYPE_CHECKING:  # (only in annotations: planning a sweep imports every metric, not xarray)
+    import xarray as xr
 
 
 @register("energy_excess", units="1")

@@ -22,14 +22,17 @@ convergence order from a resolution sweep.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
 from . import register
 from .verification_common import lame, object_of, observed_order, scene_of, wave_modulus
 from .verification_elastic import fixed_end_bar
 from .verification_flows import MARTIN_MOYCE, dam_break
+
+if TYPE_CHECKING:  # (only in annotations: planning a sweep imports every metric, not xarray)
+    import xarray as xr
 
 __all__ = ["MARTIN_MOYCE", "case_error", "free_fall", "lame", "observed_order", "scene_of", "spin_drift",
            "wave_modulus"]

@@ -4,12 +4,15 @@ the wave front in a confined strip, the elastic column under gravity (docs/verif
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
 from . import register
 from .verification_common import crossings, object_of, scene_of, wave_modulus
+
+if TYPE_CHECKING:  # (only in annotations: planning a sweep imports every metric, not xarray)
+    import xarray as xr
 
 
 # ---------------------------------------------------------------------- fixed-end bar

@@ -4,12 +4,15 @@ column collapse (Lube 2005, Lajeunesse 2005) (docs/verification.md, references.m
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
 from . import register
 from .verification_common import object_of, scene_of
+
+if TYPE_CHECKING:  # (only in annotations: planning a sweep imports every metric, not xarray)
+    import xarray as xr
 
 # Martin & Moyce 1952, Phil. Trans. R. Soc. A 244:312, Fig. 3 (n^2 = 2: column 2a tall and a wide),
 # T = t sqrt(2 g / a) against Z = z / a, as digitised in the public pysph project
