@@ -82,10 +82,6 @@ class OwnedSchedule:
                         if slab_start[0, sl + 1] * T > q * total:
                             break
                         sl += 1
-                    # the nearer of the slab edges around the run's end (the lower one always: thread 0 had
-                    # 47.5 % of mpm128's water on average, and took a fifth of thread 1's work every substep)
-                    if sl < n_slabs and slab_start[0, sl + 1] * T - q * total < q * total - slab_start[0, sl] * T:
-                        sl += 1
                     split[q] = sl
                 split[T] = n_slabs
                 for q in range(T):
