@@ -42,7 +42,6 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
 
     fold = [folding(d) for d in range(dim)]  # image walls: fold onto the mirrors, one axis after the other
     owned = colored and s.scatter.owned is not None  # one world on several threads (engine.owned_schedule)
-    order = s.order
     ow_peak, ow_reach, ow_threads = ((s.scatter.owned.peak, s.scatter.owned.reach, s.scatter.owned.n_threads)
                                      if owned else (None, None, None))
 
@@ -169,13 +168,15 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
 
     @ti.func
     def g2p_block(j0, j1, io: ti.template(), slot):
-        """G2P of the particles at slab-order positions [j0, j1) of world 0 (engine.owned_schedule); its maxima
-        and box into the thread's slot of the schedule's peak and reach."""
+        """G2P of the particles in pool slots [j0, j1) of world 0 (engine.owned_schedule), which hold the
+        slab-order positions [j0, j1) once the particles are moved into slab order (the identity `order`); its
+        maxima and box into the thread's slot of the schedule's peak and reach. The slots, not `order[j]`:
+        G2P is per particle, so any cover of the pool gives the same bits, and the index read cost water 3 %
+        at 2 threads (a pool left in its slots, `reorder_min`, loses only the locality)."""
         dt, dx, D_inv = io[0, 1], dxf[0], d_inv[0]
         v2, g2 = 0.0, 0.0
         lo, hi = grid_n[0], ti.zero(grid_n[0])
-        for j in range(j0, j1):
-            p = order[j]
+        for p in range(j0, j1):
             v2_, g2_ = tr.g2p_particle(p, dt, dx, D_inv)
             v2, g2 = ti.max(v2, v2_), ti.max(g2, g2_)
             if ti.static(not s.st.stress_pass):
