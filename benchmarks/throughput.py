@@ -16,6 +16,8 @@ rates, the engine's speed-up over its own 1-thread rate, and CPU time over wall 
 substeps (how many cores were really busy); `startup` is the engine's seconds from process start to the
 end of its first substep (compilation or cache load included). The load average is printed before and
 after: on a loaded machine the thread scaling cannot show. The last line printed is one JSON object.
+A row whose engine runs came up with the pool's threads unpinned (engine.cpu_pool could not tell them
+apart; the pool's own schedule then runs, at about 1.35x over one thread) says how many.
 
     python benchmarks/throughput.py                                   # every row, 1 and 2 threads, 3 repeats
     python benchmarks/throughput.py --rows cube 3d --threads 1 2 4 --repeats 5
@@ -165,7 +167,10 @@ def run_engine(row: str, threads: int, substeps: int) -> dict:
     t0, c0 = time.perf_counter(), time.process_time()
     sim.advance(sim.t + substeps * dt)
     ti.sync()
-    return dict(timed(sim.n_active, sim.step_count - steps0, t0, c0), startup=startup)
+    scatter = getattr(sim.solver, "scatter", None)
+    schedule = ("serial" if threads == 1 else
+                "owned" if getattr(scatter, "owned", None) is not None else "pool")  # pool: threads not pinned
+    return dict(timed(sim.n_active, sim.step_count - steps0, t0, c0), startup=startup, schedule=schedule)
 
 
 # ---------------------------------------------------------------- driver
@@ -239,13 +244,17 @@ def main(argv=None) -> int:
                    "engine_rate": r_ours, "ratio": r_ours / r_ref if r_ref else None, "speedup_vs_1": speedup,
                    "engine_cpu_wall": median(ours, "cpu_wall"), "reference_cpu_wall": median(ref, "cpu_wall"),
                    "startup_s": median(ours, "startup"), "baseline_rate": r_base,
-                   "new_over_baseline": r_ours / r_base if r_base else None}
+                   "new_over_baseline": r_ours / r_base if r_base else None,
+                   "engine_schedules": [r.get("schedule") for r in ours]}
             results.append(res)
             line = (f"{row:<9} {threads:>7} {ours[0]['n']:>9} {fmt(r_ref):>10} {fmt(r_ours):>10} "
                     f"{fmt(res['ratio'], '.2f'):>6} {fmt(speedup, '.2f'):>7} {fmt(res['engine_cpu_wall'], '.2f'):>8} "
                     f"{fmt(res['startup_s'], '.1f'):>7}")
             if args.baseline:
                 line += f" {fmt(r_base):>10} {fmt(res['new_over_baseline'], '.2f'):>8}"
+            unpinned = res["engine_schedules"].count("pool")
+            if unpinned:  # the pool's threads could not be told apart at start-up: the pool's own schedule
+                line += f"   ({unpinned} of {len(ours)} runs unpinned: the pool's schedule)"
             print(line, flush=True)
     load_after = os.getloadavg()
     print(f"load average after: {load_after[0]:.2f} {load_after[1]:.2f} {load_after[2]:.2f}")
