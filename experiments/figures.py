@@ -33,6 +33,7 @@ SHEET_MAX_POINTS = 40
 SHEET_PANEL = 2.4  # inches a panel of the contact sheet (360 px at its 150 dpi)
 SHEET_TILE = 672  # px a tile is drawn wide: about twice its panel, which scales it down (smooth, antialiased)
 LINE_STYLES = ("-", "--", ":", "-.")
+GRID_COLOR = "#b0b0b0"  # matplotlib's default grid colour
 
 
 def is_log_spaced(values) -> bool:
@@ -138,10 +139,34 @@ def metric_figure(df, aliases: list[str], metric: str, units: dict[str, str], ti
     n_bad = int(df["status"].isin((DIVERGED, EXPECTED, FAILED)).sum())
     ax.set_title(f"{title}: {metric}" + (f"   (x: {n_bad} diverged/failed, check named)" if n_bad else ""),
                  fontsize=9)
-    ax.grid(True, which="both", alpha=0.25)
+    ax.grid(True, alpha=0.25)
+    _log_minor_grid(ax)
     if others:
         ax.legend(fontsize=7, title=", ".join(others), title_fontsize=7)
     return fig
+
+
+def _log_minor_grid(ax) -> None:
+    """The minor grid of the log-scaled axes (2..9 times each power of ten), drawn as one line collection
+    per axis with the minor tick marks off: the same lines as `grid(which="both")`, without the forty-odd
+    minor Tick objects (two lines and two texts each) that it laid out twice a figure, about 40 % of the
+    metric figures' drawing time."""
+    from matplotlib.collections import LineCollection
+    from matplotlib.ticker import LogLocator
+
+    for axis, log, lims in ((0, ax.get_xscale() == "log", ax.get_xlim()), (1, ax.get_yscale() == "log", ax.get_ylim())):
+        if not log:
+            continue
+        lo, hi = sorted(lims)
+        at = [t for t in LogLocator(subs=np.arange(2, 10)).tick_values(lo, hi) if lo < t < hi]
+        segments = [[(t, 0), (t, 1)] if axis == 0 else [(0, t), (1, t)] for t in at]
+        transform = ax.get_xaxis_transform() if axis == 0 else ax.get_yaxis_transform()
+        grid = LineCollection(segments, transform=transform, colors=GRID_COLOR, linewidths=0.6, alpha=0.25,
+                              zorder=0.5)
+        ax.add_collection(grid, autolim=False)
+    ax.minorticks_off()
+    ax.set_xlim(ax.get_xlim())  # as autoscaled before the grid was added
+    ax.set_ylim(ax.get_ylim())
 
 
 def plot_metric(df, aliases: list[str], metric: str, units: dict[str, str], path: Path, title: str) -> Path:

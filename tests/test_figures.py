@@ -63,6 +63,12 @@ def test_metric_figure_log_axis_units_and_named_divergence(quick):
     notes = [t for t in ax.texts if t.get_text() == "j_range"]
     assert len(notes) == len(df[df.diverged_check == "j_range"]) >= 1
     assert notes[0].xy[0] == pytest.approx(1e3)
+    # the log axis's minor grid: a line at 2..9 times every power of ten inside the axis, none outside
+    lo, hi = ax.get_xlim()
+    minor = sorted(seg[0][0] for c in ax.collections for seg in c.get_segments())
+    expected = [k * 10.0**n for n in range(-1, 9) for k in range(2, 10) if lo < k * 10.0**n < hi]
+    np.testing.assert_allclose(minor, expected)
+    assert len(expected) >= 30  # four decades of E
 
 
 def test_metric_figure_draws_one_line_per_value_of_the_other_axes(quick):
