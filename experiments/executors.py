@@ -40,6 +40,7 @@ from .warm import (
     DEFAULT_MAX_POINTS,
     ISOLATIONS,
     WarmWorker,
+    cpu_count,
     exit_message,
     point_command,
     worker_env,
@@ -78,13 +79,6 @@ def batch_job(members: list[Job]) -> Job:
     first = members[0]
     return Job(key=f"batch-{first.key}", dir=first.dir, label="; ".join(j.label for j in members),
                cost=sum(j.cost for j in members), group=first.group, members=list(members))
-
-
-def cpu_count() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
 
 
 def threads_per_point(jobs: int, cpus: int | None = None) -> int:

@@ -29,6 +29,14 @@ DEFAULT_MAX_POINTS = 100  # points a warm worker runs before it is recycled
 DEFAULT_MAX_MEMORY = 4 * 2**30  # bytes of resident memory past which a warm worker is recycled
 
 
+def cpu_count() -> int:
+    """The cores this process may run on (its affinity mask; all of them where there is none)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
 def worker_env(threads: int | None, parent: int | None = None, pin: bool = True) -> dict[str, str]:
     """The environment of a worker process; `pin`: whether its Taichi pool threads may be bound one per core
     (engine.cpu_pool; not when the sweep runs more threads at once than there are cores)."""

@@ -65,8 +65,7 @@ def main(args: argparse.Namespace) -> int:
 def _prestart(args: argparse.Namespace, executor: str) -> list:
     """Warm workers started before the sweep is planned, so their imports overlap the planning: one per job
     (--jobs, else one per core) for the local executor's warm workers running several points at once."""
-    from ..executors import cpu_count
-    from ..warm import prestart
+    from ..warm import cpu_count, prestart  # not via executors: its imports would hold the workers back 0.4 s
 
     jobs = args.jobs if args.jobs is not None else cpu_count()
     if executor != "local" or args.isolation != "warm" or jobs < 2 or cpu_count() < 2:
