@@ -12,13 +12,16 @@ median of the repeats is reported. Rows:
           fixed dt 2e-4 s, f32; the scene shared with the Genesis comparison); engine only
 
 Metric: particle-substeps per second (taichi_benchmark's). Per row and thread count the table gives the
-rates (medians of the repeats), the engine's speed-up over its own 1-thread rate (the median of each
+rates (medians of the repeats); the engine's speed-up over its own 1-thread rate (the median of each
 repeat's pair: the thread counts and sides run in turn within a repeat, so a drift in the machine's speed
-hits them alike), the spread of the engine's repeats ((max - min) / median: on a shared virtual machine it
-can pass 20 % at 2 threads, and a speed-up then means little), and CPU time over wall time of the timed
-substeps (how many cores were really busy); `startup` is the engine's seconds from process start to the
-end of its first substep (compilation or cache load included). The load average is printed before and
-after: on a loaded machine the thread scaling cannot show. The last line printed is one JSON object.
+hits them alike); `machine`, the machine's own scaling to the most threads, measured once per repeat just
+before its runs (benchmarks/core_scaling.py: n processes that share nothing against one alone; the ceiling
+of any speed-up at that moment, about 2.0 on a quiet dedicated 2-core machine); the spread of the engine's
+repeats ((max - min) / median: on a shared virtual machine it can pass 20 % at 2 threads, and a speed-up
+then means little); and CPU time over wall time of the timed substeps (how many cores were really busy).
+`startup` is the engine's seconds from process start to the end of its first substep (compilation or
+cache load included). The load average is printed before and after: on a loaded machine the thread
+scaling cannot show. The last line printed is one JSON object.
 A row whose engine runs came up with the pool's threads unpinned (engine.cpu_pool could not tell them
 apart; the pool's own schedule then runs, at about 1.35x over one thread) says how many.
 
@@ -37,6 +40,8 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+
+from core_scaling import core_scaling
 
 START = time.perf_counter()
 
@@ -225,14 +230,17 @@ def main(argv=None) -> int:
     print(f"load average before: {load_before[0]:.2f} {load_before[1]:.2f} {load_before[2]:.2f}  "
           f"({os.cpu_count()} cores)")
     print(f"{'row':<9} {'threads':>7} {'particles':>9} {'taichi':>10} {'engine':>10} {'ratio':>6} "
-          f"{'speedup':>7} {'spread':>7} {'cpu/wall':>8} {'startup':>7}"
+          f"{'speedup':>7} {'machine':>7} {'spread':>7} {'cpu/wall':>8} {'startup':>7}"
           + (f" {'baseline':>10} {'new/base':>8}" if args.baseline else ""))
-    results = []
+    results, most = [], max(args.threads)
     for row in args.rows:
         steps = max(20, args.substeps // ROWS[row].get("quality", 1) ** 2)
         with_ref = ROWS[row]["example"] is not None and not args.engine_only
         runs = {t: ([], [], []) for t in args.threads}  # per thread count: reference, engine, baseline runs
+        machine = []  # the machine's own scaling to the most threads, once per repeat (benchmarks/core_scaling.py)
         for _ in range(args.repeats):  # alternate sides and thread counts so drifts in the machine's speed
+            if most > 1 and (r := core_scaling(most)) is not None:
+                machine.append(r)
             for threads in args.threads:  # hit every side and every thread count alike
                 ref, ours, base = runs[threads]
                 if with_ref:
@@ -248,16 +256,19 @@ def main(argv=None) -> int:
             speedup = statistics.median(a["rate"] / b["rate"] for a, b in zip(ours, one, strict=True)) if one else None
             rates = [r["rate"] for r in ours]
             spread = (max(rates) - min(rates)) / r_ours  # of the engine's repeats, over their median
+            cores = statistics.median(machine) if machine and threads == most else None
             res = {"row": row, "threads": threads, "particles": ours[0]["n"], "reference_rate": r_ref,
                    "engine_rate": r_ours, "ratio": r_ours / r_ref if r_ref else None, "speedup_vs_1": speedup,
-                   "engine_spread": spread, "engine_rates": rates,
+                   "engine_spread": spread, "engine_rates": rates, "machine_scaling": cores,
+                   "machine_scalings": machine if threads == most else [],
                    "engine_cpu_wall": median(ours, "cpu_wall"), "reference_cpu_wall": median(ref, "cpu_wall"),
                    "startup_s": median(ours, "startup"), "baseline_rate": r_base,
                    "new_over_baseline": r_ours / r_base if r_base else None,
                    "engine_schedules": [r.get("schedule") for r in ours]}
             results.append(res)
             line = (f"{row:<9} {threads:>7} {ours[0]['n']:>9} {fmt(r_ref):>10} {fmt(r_ours):>10} "
-                    f"{fmt(res['ratio'], '.2f'):>6} {fmt(speedup, '.2f'):>7} {100 * spread:>5.0f} % "
+                    f"{fmt(res['ratio'], '.2f'):>6} {fmt(speedup, '.2f'):>7} {fmt(cores, '.2f'):>7} "
+                    f"{100 * spread:>5.0f} % "
                     f"{fmt(res['engine_cpu_wall'], '.2f'):>8} {fmt(res['startup_s'], '.1f'):>7}")
             if args.baseline:
                 line += f" {fmt(r_base):>10} {fmt(res['new_over_baseline'], '.2f'):>8}"

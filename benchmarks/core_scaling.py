@@ -1,0 +1,85 @@
+"""How many cores the machine itself gives at this moment: a control for thread-scaling measurements.
+
+n processes that share nothing (a pure-Python loop each, no memory traffic, no synchronisation), each bound to
+a core of its own, run together; their summed rate over the rate of one of them alone (medians of a few short
+windows, alone and together in turn) is what a perfectly parallel program could gain from n cores right now.
+On a dedicated machine that is about n. On a shared virtual machine it need not be: the host may run the
+guest's virtual CPUs on the two hyperthreads of one physical core, or give them out in turns, and the ratio
+then moves from one second to the next (on the 2-core machine of this project, 2026-12-23, six pairs of
+NumPy loops half a minute apart: 1.91, 1.75, 1.15, 2.00, 1.93, 1.99). An engine's 2 / 1 thread speed-up
+measured in such a second says little about the engine; beside this control it says more.
+
+    python benchmarks/core_scaling.py              # 2 cores, 5 times
+    python benchmarks/core_scaling.py --cores 4 --times 3
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+import os
+import statistics
+import time
+
+
+def _spin(seconds: float, cpu: int | None, out) -> None:
+    if cpu is not None and hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {cpu})
+    n, t0 = 0, time.perf_counter()
+    while True:
+        for _ in range(10_000):
+            n += 1
+        if time.perf_counter() - t0 >= seconds:
+            break
+    out.put(n / (time.perf_counter() - t0))
+
+
+def _rates(cpus: list[int | None], seconds: float) -> list[float]:
+    ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+    out = ctx.Queue()
+    procs = [ctx.Process(target=_spin, args=(seconds, cpu, out)) for cpu in cpus]
+    for p in procs:
+        p.start()
+    rates = [out.get() for _ in procs]
+    for p in procs:
+        p.join()
+    return rates
+
+
+def core_scaling(n: int = 2, seconds: float = 0.2, rounds: int = 3) -> float | None:
+    """The summed rate of n core-bound processes run together over one process's rate alone, each the
+    median of `rounds` windows of `seconds`, alone and together in turn (the machine's own speed drifts
+    within a second); None where fewer than n cores are allowed to this process."""
+    cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else list(range(os.cpu_count() or 1))
+    if n < 2 or len(cpus) < n:
+        return None
+    solo, together = [], []
+    for _ in range(rounds):
+        solo.append(_rates([cpus[0]], seconds)[0])
+        together.append(sum(_rates(cpus[:n], seconds)))
+    return statistics.median(together) / statistics.median(solo)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--cores", type=int, default=2, help="processes run together, one per core (default 2)")
+    ap.add_argument("--times", type=int, default=5, help="measurements, one second apart (default 5)")
+    ap.add_argument("--seconds", type=float, default=0.2, help="seconds of each window (default 0.2)")
+    ap.add_argument("--rounds", type=int, default=3, help="windows alone and together, in turn (default 3)")
+    args = ap.parse_args(argv)
+    ratios = []
+    for k in range(args.times):
+        if k:
+            time.sleep(1.0)
+        r = core_scaling(args.cores, args.seconds, args.rounds)
+        if r is None:
+            raise SystemExit(f"--cores {args.cores}: this process may run on {len(os.sched_getaffinity(0))} core(s)")
+        ratios.append(r)
+        print(f"{args.cores} processes on {args.cores} cores: {r:.2f}x one alone", flush=True)
+    print(json.dumps({"cores": args.cores, "ratios": ratios}))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
