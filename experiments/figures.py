@@ -152,7 +152,7 @@ def _log_minor_grid(ax) -> None:
     minor Tick objects (two lines and two texts each) that it laid out twice a figure, about 40 % of the
     metric figures' drawing time."""
     from matplotlib.collections import LineCollection
-    from matplotlib.ticker import LogLocator
+    from matplotlib.ticker import FuncFormatter, LogLocator
 
     for axis, log, lims in ((0, ax.get_xscale() == "log", ax.get_xlim()), (1, ax.get_yscale() == "log", ax.get_ylim())):
         if not log:
@@ -164,9 +164,27 @@ def _log_minor_grid(ax) -> None:
         grid = LineCollection(segments, transform=transform, colors=GRID_COLOR, linewidths=0.6, alpha=0.25,
                               zorder=0.5)
         ax.add_collection(grid, autolim=False)
+        (ax.xaxis if axis == 0 else ax.yaxis).set_major_formatter(FuncFormatter(_power_of_ten))
     ax.minorticks_off()
     ax.set_xlim(ax.get_xlim())  # as autoscaled before the grid was added
     ax.set_ylim(ax.get_ylim())
+
+
+_SUPERSCRIPT = str.maketrans("-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079")
+
+
+def _power_of_ten(value: float, _pos=None) -> str:
+    """A log axis' major tick label as plain text, 10 and a superscript exponent ("10\u00b3", "10\u207b\u00b2"):
+    what matplotlib's default labels show, without its mathtext parser (a third of a metric figure's drawing
+    time: every label parsed at each of the figure's draws)."""
+    if not value > 0 or not math.isfinite(value):
+        return ""
+    exponent = math.floor(math.log10(value) + 1e-9)
+    mantissa = value / 10.0**exponent
+    power = "10" + str(exponent).translate(_SUPERSCRIPT)
+    if abs(mantissa - 1.0) < 1e-9:
+        return power
+    return f"{mantissa:.3g}\u00d7{power}"  # a short axis' ticks between the powers: 2x10^5 as matplotlib writes it
 
 
 def plot_metric(df, aliases: list[str], metric: str, units: dict[str, str], path: Path, title: str) -> Path:
@@ -180,13 +198,20 @@ def sweep_units(sweep_dir: Path) -> dict[str, str]:
     return {name: str(var.attrs.get("units", "")) for name, var in {**ds.coords, **ds.data_vars}.items()}
 
 
-def _point_tiles(run_file: Path, times: np.ndarray, width: int) -> list[tuple[np.ndarray, float]]:
-    """The run's snapshots nearest to each of `times`, drawn as `sweep scene` draws them, with their times."""
+def _point_tiles(run_file: Path, times: np.ndarray, width: int,
+                 canvases: dict | None = None) -> list[tuple[np.ndarray, float]]:
+    """The run's snapshots nearest to each of `times`, drawn as `sweep scene` draws them, with their times.
+    `canvases`: figures already made, by domain and particle spacing, to draw on again (a sweep's points
+    mostly share their domain: making the figure is 20 ms a point, a quarter of drawing its tiles)."""
     from .render import Canvas, Colorer, from_run
 
     src = from_run(run_file)
     try:
-        canvas, colorer = Canvas(src.size, src.spacing, width=width), Colorer(src, "object")
+        key = (tuple(np.asarray(src.size, float).tolist()), float(src.spacing), width)
+        canvas = (canvases or {}).get(key) or Canvas(src.size, src.spacing, width=width)
+        if canvases is not None:
+            canvases[key] = canvas
+        colorer = Colorer(src, "object")
         tiles = []
         for t in times:
             i = int(np.argmin(np.abs(src.times - t)))
@@ -216,12 +241,12 @@ def sheet_tiles(sweep_dir: Path, df, aliases: list[str], moments: int = SHEET_MO
     if all(e is None for e in ends):
         return None
     times = np.linspace(0.0, max(e for e in ends if e is not None), moments)
-    images, labels, blank = [], [], None
+    images, labels, blank, canvases = [], [], None, {}
     for (_, row), f, end in zip(rows.iterrows(), files, ends, strict=True):
         name = textwrap.fill(", ".join(f"{a}={_fmt(row[a])}" for a in aliases), 26)
         check = row["diverged_check"] if isinstance(row["diverged_check"], str) else row["status"]
         status = "" if row["status"] == "ok" else f"[{check}] "
-        tiles = _point_tiles(f, times, width) if end is not None else [(None, math.nan)] * len(times)
+        tiles = _point_tiles(f, times, width, canvases) if end is not None else [(None, math.nan)] * len(times)
         for t, (image, shown) in zip(times, tiles, strict=True):
             if image is None:
                 images.append(None)

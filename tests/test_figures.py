@@ -12,6 +12,7 @@ from experiments.cli import main
 from experiments.figures import (
     SHEET_FILE,
     SHEET_MOMENTS,
+    _power_of_ten,
     is_log_spaced,
     metric_figure,
     plot_sweep,
@@ -69,6 +70,19 @@ def test_metric_figure_log_axis_units_and_named_divergence(quick):
     expected = [k * 10.0**n for n in range(-1, 9) for k in range(2, 10) if lo < k * 10.0**n < hi]
     np.testing.assert_allclose(minor, expected)
     assert len(expected) >= 30  # four decades of E
+    # the major labels: the powers of ten inside the axis, as plain text with superscript exponents
+    fig.canvas.draw()
+    shown = {t.get_position()[0]: t.get_text() for t in ax.get_xticklabels() if lo <= t.get_position()[0] <= hi}
+    powers = [10.0**n for n in range(-1, 9) if lo <= 10.0**n <= hi]
+    assert sorted(shown) == pytest.approx(powers) and len(powers) >= 4
+    assert shown[min(shown)].startswith("10") and "$" not in "".join(shown.values())
+    assert shown[min(shown, key=lambda x: abs(x - 1e4))] == "10\u2074"
+
+
+def test_power_of_ten_labels():
+    assert [_power_of_ten(v) for v in (1e3, 1e-2, 1.0, 2e5, 2.5e-4)] == ["10\u00b3", "10\u207b\u00b2", "10\u2070",
+                                                                          "2\u00d710\u2075", "2.5\u00d710\u207b\u2074"]
+    assert _power_of_ten(999.9999999999) == "10\u00b3" and _power_of_ten(0.0) == _power_of_ten(np.nan) == ""
 
 
 def test_metric_figure_draws_one_line_per_value_of_the_other_axes(quick):
