@@ -1,13 +1,13 @@
 """How many cores the machine itself gives at this moment: a control for thread-scaling measurements.
 
-n processes that share nothing (a pure-Python loop each, no memory traffic, no synchronisation), each bound to
+n processes that share nothing (elementwise NumPy on an array in L1 each, no synchronisation), each bound to
 a core of its own, run together; their summed rate over the rate of one of them alone (medians of a few short
 windows, alone and together in turn) is what a perfectly parallel program could gain from n cores right now.
 On a dedicated machine that is about n. On a shared virtual machine it need not be: the host may run the
 guest's virtual CPUs on the two hyperthreads of one physical core, or give them out in turns, and the ratio
-then moves from one second to the next (on the 2-core machine of this project, 2026-12-23, six pairs of
-NumPy loops half a minute apart: 1.91, 1.75, 1.15, 2.00, 1.93, 1.99). An engine's 2 / 1 thread speed-up
-measured in such a second says little about the engine; beside this control it says more.
+then moves from one minute to the next (on the 2-core machine of this project, 2026-12-23, eight readings a
+few seconds apart: 1.81, 1.91, 2.04, 1.87, 1.92, 1.78, 1.54, 1.95). An engine's 2 / 1 thread speed-up
+measured in such a minute says little about the engine; beside this control it says more.
 
     python benchmarks/core_scaling.py              # 2 cores, 5 times
     python benchmarks/core_scaling.py --cores 4 --times 3
@@ -24,12 +24,17 @@ import time
 
 
 def _spin(seconds: float, cpu: int | None, out) -> None:
+    """Elementwise NumPy on an array that stays in the core's L1 cache, for `seconds`: its rate (loops/s)."""
     if cpu is not None and hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {cpu})
+    import numpy as np
+
+    x = np.linspace(0.0, 1.0, 4096, dtype=np.float32)
     n, t0 = 0, time.perf_counter()
     while True:
-        for _ in range(10_000):
-            n += 1
+        for _ in range(50):
+            np.tanh(x * np.float32(0.5) + np.float32(0.1), out=x)
+        n += 50
         if time.perf_counter() - t0 >= seconds:
             break
     out.put(n / (time.perf_counter() - t0))
