@@ -21,7 +21,8 @@ repeats ((max - min) / median: on a shared virtual machine it can pass 20 % at 2
 then means little); and CPU time over wall time of the timed substeps (how many cores were really busy).
 `startup` is the engine's seconds from process start to the end of its first substep (compilation or
 cache load included). The load average is printed before and after: on a loaded machine the thread
-scaling cannot show. The last line printed is one JSON object.
+scaling cannot show; so is how the idle CPUs wait (cpuidle: a virtual machine that halts an idle vCPU at
+once costs the 2-thread rows a sixth or more). The last line printed is one JSON object.
 A row whose engine runs came up with the pool's threads unpinned (engine.cpu_pool could not tell them
 apart; the pool's own schedule then runs, at about 1.35x over one thread) says how many.
 
@@ -199,6 +200,24 @@ def measure(kind: str, row: str, threads: int, substeps: int, tree: str | None =
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+def cpu_idle() -> str:
+    """How this machine's idle CPUs wait (Linux cpuidle), where it matters to thread scaling: a virtual
+    machine's `haltpoll` driver with `guest_halt_poll_ns` 0 halts an idle vCPU at once, and the engine's
+    pool threads, asleep between substeps, then wait for a vCPU to wake at every substep (docs/benchmarks.md,
+    thirteenth session: water at 2 threads 1.26-1.37x plain against 1.64-1.80x polling 200 us)."""
+    base = Path("/sys/devices/system/cpu/cpuidle")
+    try:
+        driver = (base / "current_driver").read_text().strip()
+    except OSError:
+        return ""
+    poll = Path("/sys/module/haltpoll/parameters/guest_halt_poll_ns")
+    if driver == "haltpoll" and poll.is_file():
+        ns = poll.read_text().strip()
+        note = ": an idle vCPU halts at once (2-thread speed-ups suffer; see docs/benchmarks.md)" if ns == "0" else ""
+        return f"haltpoll, guest_halt_poll_ns {ns}{note}"
+    return driver
+
+
 def median(runs: list[dict], key: str) -> float | None:
     return statistics.median(r[key] for r in runs) if runs else None
 
@@ -229,6 +248,9 @@ def main(argv=None) -> int:
     load_before = os.getloadavg()
     print(f"load average before: {load_before[0]:.2f} {load_before[1]:.2f} {load_before[2]:.2f}  "
           f"({os.cpu_count()} cores)")
+    idle = cpu_idle()
+    if idle:
+        print(f"cpuidle: {idle}")
     print(f"{'row':<9} {'threads':>7} {'particles':>9} {'taichi':>10} {'engine':>10} {'ratio':>6} "
           f"{'speedup':>7} {'machine':>7} {'spread':>7} {'cpu/wall':>8} {'startup':>7}"
           + (f" {'baseline':>10} {'new/base':>8}" if args.baseline else ""))
@@ -279,7 +301,7 @@ def main(argv=None) -> int:
     load_after = os.getloadavg()
     print(f"load average after: {load_after[0]:.2f} {load_after[1]:.2f} {load_after[2]:.2f}")
     print(json.dumps({"unit": "particle-substeps/s", "load_before": load_before, "load_after": load_after,
-                      "cores": os.cpu_count(), "rows": results}))
+                      "cores": os.cpu_count(), "cpuidle": idle, "rows": results}))
     return 0
 
 
