@@ -150,7 +150,7 @@ def _log_minor_grid(ax) -> None:
     """The minor grid of the log-scaled axes (2..9 times each power of ten), drawn as one line collection
     per axis with the minor tick marks off: the same lines as `grid(which="both")`, without the forty-odd
     minor Tick objects (two lines and two texts each) that it laid out twice a figure, about 40 % of the
-    metric figures' drawing time."""
+    metric figures' drawing time; and their major labels as plain text (`_power_of_ten`)."""
     from matplotlib.collections import LineCollection
     from matplotlib.ticker import FuncFormatter, LogLocator
 
