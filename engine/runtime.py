@@ -96,6 +96,7 @@ def init(arch: str = "cpu", threads: int | None = None, precision: str = "f32", 
     from engine import cpu_pool, taichi_frontend
 
     taichi_frontend.memoize_pos_info()  # a third of every first launch's front end (engine.taichi_frontend)
+    taichi_frontend.memoize_sources()  # each function's source read once, not at every inlined call
     before = cpu_pool.thread_ids()
     ti.init(**kwargs)
     started = cpu_pool.thread_ids() - before

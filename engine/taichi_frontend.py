@@ -7,12 +7,18 @@ messages (`ASTTransformerContext.get_pos_info`: the line, a caret line under the
 `ti.static` unrolling: about half of the front end's time. `memoize_pos_info` keeps each excerpt once per
 process, keyed on everything the excerpt is made of (file, offsets, node kind and span, and the source lines
 themselves), so the text, and the IR and cache keys built from it, are what Taichi makes itself.
+
+It also reads each function's source once (`memoize_sources`): Taichi reads it with `inspect.getsourcelines`
+(a tokenize of the file's lines) at every inlined call of a `ti.func`, 295 reads of 68 functions in the
+first point of the block drop (0.10 s of its front end). The memo is keyed on the function's code object,
+whose source cannot change while the code runs.
 """
 
 from __future__ import annotations
 
 MAX_ENTRIES = 200_000  # about 300 bytes each; cleared when full
 STATS = {"hits": 0, "misses": 0, "mismatches": 0}
+SOURCE_STATS = {"hits": 0, "misses": 0, "mismatches": 0}
 VERIFY = False  # True: every hit is formatted again by Taichi and compared (STATS["mismatches"]; the tests)
 
 
@@ -48,4 +54,37 @@ def memoize_pos_info() -> bool:
     get_pos_info.memoized = True
     get_pos_info.original = original
     ASTTransformerContext.get_pos_info = get_pos_info
+    return True
+
+
+def memoize_sources() -> bool:
+    """Install the memo on Taichi's reading of a kernel's or function's source (once); False where its
+    layout is not the one expected."""
+    try:
+        from taichi.lang import kernel_impl
+    except ImportError:
+        return False
+    original = getattr(kernel_impl, "getsourcelines", None)
+    if original is None or getattr(original, "memoized", False):
+        return original is not None
+    cache: dict = {}
+
+    def getsourcelines(fn):
+        code = getattr(fn, "__code__", None)
+        if code is None:
+            return original(fn)
+        hit = cache.get(code)
+        if hit is None:
+            SOURCE_STATS["misses"] += 1
+            hit = cache[code] = original(fn)
+        else:
+            SOURCE_STATS["hits"] += 1
+            if VERIFY and original(fn) != hit:
+                SOURCE_STATS["mismatches"] += 1
+        lines, start = hit
+        return list(lines), start
+
+    getsourcelines.memoized = True
+    getsourcelines.original = original
+    kernel_impl.getsourcelines = getsourcelines
     return True

@@ -20,7 +20,7 @@ objects = [ParticleSet("jelly", lattice + 0.2, Elastic(E=2e4), volume=0.04),
            ParticleSet("water", lattice + [0.4, 0.6], Water(), volume=0.04)]
 sim = Simulation(Domain(dim=2, size=(1.0, 1.0), n_grid=32), objects, threads=1)
 frames = list(sim.frames(0.01, 400.0))
-print(json.dumps(fe.STATS))
+print(json.dumps({**fe.STATS, 'sources': fe.SOURCE_STATS}))
 """
 
 
@@ -33,3 +33,5 @@ def test_memoized_excerpts_are_taichis_own():
     assert stats["misses"] > 500  # every statement of the kernels went through it
     assert stats["hits"] > stats["misses"]  # and most were repeats (inlined funcs, static unrolling)
     assert stats["mismatches"] == 0
+    sources = stats["sources"]  # each function's source read once (engine.taichi_frontend.memoize_sources)
+    assert sources["misses"] > 20 and sources["hits"] > sources["misses"] and sources["mismatches"] == 0
