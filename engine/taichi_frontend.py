@@ -22,39 +22,54 @@ SOURCE_STATS = {"hits": 0, "misses": 0, "mismatches": 0}
 VERIFY = False  # True: every hit is formatted again by Taichi and compared (STATS["mismatches"]; the tests)
 
 
+def _lookup(cache: dict, key, compute, stats: dict):
+    """cache[key], computed by compute() on a miss (the cache cleared when full); with VERIFY every hit is
+    computed again and compared (stats["mismatches"])."""
+    value = cache.get(key)
+    if value is None:
+        stats["misses"] += 1
+        if len(cache) >= MAX_ENTRIES:
+            cache.clear()
+        value = cache[key] = compute()
+    else:
+        stats["hits"] += 1
+        if VERIFY and compute() != value:
+            stats["mismatches"] += 1
+    return value
+
+
+def _install(owner, name: str, memoized) -> bool:
+    """Replace owner.name by memoized(original) once; False where owner has no such attribute."""
+    original = getattr(owner, name, None)
+    if original is None or getattr(original, "memoized", False):
+        return original is not None
+    wrapper = memoized(original)
+    wrapper.memoized, wrapper.original = True, original
+    setattr(owner, name, wrapper)
+    return True
+
+
 def memoize_pos_info() -> bool:
     """Install the memo on Taichi's front end (once); False where its layout is not the one expected."""
     try:
         from taichi.lang.ast.ast_transformer_utils import ASTTransformerContext
     except ImportError:
         return False
-    original = getattr(ASTTransformerContext, "get_pos_info", None)
-    if original is None or getattr(original, "memoized", False):
-        return original is not None
-    cache: dict = {}
 
-    def get_pos_info(self, node):
-        lo, hi = node.lineno, node.end_lineno
-        body = getattr(node, "body", None)
-        first = body[0].lineno if isinstance(body, list) and body and hasattr(body[0], "lineno") else None
-        key = (self.file, self.lineno_offset, self.indent, self.func.func.__name__, type(node).__name__, lo, hi,
-               node.col_offset, node.end_col_offset, first, tuple(self.src[lo - 1:hi]))
-        msg = cache.get(key)
-        if msg is None:
-            STATS["misses"] += 1
-            if len(cache) >= MAX_ENTRIES:
-                cache.clear()
-            msg = cache[key] = original(self, node)
-        else:
-            STATS["hits"] += 1
-            if VERIFY and original(self, node) != msg:
-                STATS["mismatches"] += 1
-        return msg
+    def memoized(original):
+        cache: dict = {}
 
-    get_pos_info.memoized = True
-    get_pos_info.original = original
-    ASTTransformerContext.get_pos_info = get_pos_info
-    return True
+        def get_pos_info(self, node):
+            lo, hi = node.lineno, node.end_lineno
+            body = getattr(node, "body", None)
+            first = body[0].lineno if isinstance(body, list) and body and hasattr(body[0], "lineno") else None
+            key = (self.file, self.lineno_offset, self.indent, self.func.func.__name__, type(node).__name__, lo,
+                   hi, node.col_offset, node.end_col_offset, first, tuple(self.src[lo - 1:hi]))
+            return _lookup(cache, key, lambda: original(self, node), STATS)
+
+        return get_pos_info
+
+    return _install(ASTTransformerContext, "get_pos_info", memoized)
 
 
 def memoize_sources() -> bool:
@@ -64,27 +79,17 @@ def memoize_sources() -> bool:
         from taichi.lang import kernel_impl
     except ImportError:
         return False
-    original = getattr(kernel_impl, "getsourcelines", None)
-    if original is None or getattr(original, "memoized", False):
-        return original is not None
-    cache: dict = {}
 
-    def getsourcelines(fn):
-        code = getattr(fn, "__code__", None)
-        if code is None:
-            return original(fn)
-        hit = cache.get(code)
-        if hit is None:
-            SOURCE_STATS["misses"] += 1
-            hit = cache[code] = original(fn)
-        else:
-            SOURCE_STATS["hits"] += 1
-            if VERIFY and original(fn) != hit:
-                SOURCE_STATS["mismatches"] += 1
-        lines, start = hit
-        return list(lines), start
+    def memoized(original):
+        cache: dict = {}
 
-    getsourcelines.memoized = True
-    getsourcelines.original = original
-    kernel_impl.getsourcelines = getsourcelines
-    return True
+        def getsourcelines(fn):
+            code = getattr(fn, "__code__", None)
+            if code is None:
+                return original(fn)
+            lines, start = _lookup(cache, code, lambda: original(fn), SOURCE_STATS)
+            return list(lines), start
+
+        return getsourcelines
+
+    return _install(kernel_impl, "getsourcelines", memoized)
