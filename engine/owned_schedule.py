@@ -32,6 +32,8 @@ from .substep import G2P_BLOCK
 MAX_THREADS = 64
 LINE = 16  # i32 per cache line: each counter and claim on a line of its own (no false sharing)
 UPDATE = 2  # the phases with slab claims: P2G's colours 0 and 1, then the grid update
+STRESS, G2P = 3, 4  # the phases over blocks of particles: the stress pass (3D, costly updates), G2P
+N_PHASES = 5
 
 
 class OwnedSchedule:
@@ -42,11 +44,15 @@ class OwnedSchedule:
         self.n_threads = ti.field(ti.i32, ())
         self.n_threads[None] = max(1, min(int(threads), MAX_THREADS))
         self.gen = ti.field(ti.i32, ())  # the substep's generation number: claims of older ones are void
+        self.gen0 = ti.field(ti.i32, ())  # the generation before the launch's first substep
+        self.halt = ti.field(ti.i32, ())  # set when the launch's last substep is done
         self.split = ti.field(ti.i32, MAX_THREADS + 1)  # thread q owns slabs [split[q], split[q + 1])
-        n_phases = UPDATE + 1
-        self.claim = ti.field(ti.i32, (n_phases, sc.n_slabs, LINE))
-        self.done = ti.field(ti.i32, (n_phases, LINE))  # slabs finished per phase
-        self.cursor = ti.field(ti.i32, (MAX_THREADS, LINE))  # each run's next particle (slab order) in G2P
+        self.claim = ti.field(ti.i32, (UPDATE + 1, sc.n_slabs, LINE))
+        n_blocks = (s.stride + G2P_BLOCK - 1) // G2P_BLOCK
+        self.block_claim = ti.field(ti.i32, (2, n_blocks))  # the stress pass's and G2P's blocks
+        self.total = ti.field(ti.i32, (N_PHASES, LINE))  # units done per phase since the launch began
+        self.section = ti.field(ti.i32, (2, LINE))  # the one-thread sections' claims: stress fold, between
+        self.published = ti.field(ti.i32, LINE)  # the last generation whose stress fold is done
         # each thread's slots, a line of them its own (atomics on one shared line made the cores trade it every
         # block: water 8 % at 2 threads): peak [q, 0..2] = G2P's largest squared speed and squared velocity
         # gradient, the stress pass's largest squared wave speed; reach [q, 0..3] = the boxes (lo, hi) that G2P's
@@ -54,47 +60,62 @@ class OwnedSchedule:
         self.peak = ti.field(float, (MAX_THREADS, LINE))
         self.reach = ti.Vector.field(s.st.dim, ti.i32, (MAX_THREADS, LINE))
 
-    def build(self, p2g_slab, update_node, g2p_block):
-        """(plan, run): ti.funcs of the substep. plan() (serial) splits the slabs into runs; run(io) is the
-        one parallel loop: P2G's colours with p2g_slab(w, sl, io), the grid update update_node(w, node, dt)
-        over the box, then g2p_block(j0, j1, io, mine) for blocks of slab-order positions (mine: the thread's
-        slot in peak and reach)."""
+    def build(self, p2g_slab, update_node, g2p_block, stress_block, fold_stress, between):
+        """run(io, clock): the one parallel loop of a launch of substeps (engine.substep's `many`), each
+        substep in phases: with the stress pass stress_block(j0, j1, io, mine) over blocks of slab-order
+        positions and fold_stress() once; P2G's colours with p2g_slab(w, sl, io); the grid update
+        update_node(w, node, dt) over the box; g2p_block(j0, j1, io, mine) over blocks (mine: the thread's
+        slot in peak and reach); then between(io, clock) once: True when another substep follows (its
+        prologue done), False to end the launch. start() (serial, before the loop) begins the launch; the
+        caller then runs the first substep's prologue and calls publish()."""
         s, sc = self.s, self.sc
-        n_threads, gen, split, claim_f, done, cursor = (self.n_threads, self.gen, self.split, self.claim,
-                                                        self.done, self.cursor)
+        n_threads, gen, split, claim_f = self.n_threads, self.gen, self.split, self.claim
+        total, block_claim, section, published, halt, gen0 = (self.total, self.block_claim, self.section,
+                                                              self.published, self.halt, self.gen0)
         slab_start, n_slabs, width, axis_of, box, sel = sc.slab_start, sc.n_slabs, sc.width, sc.axis, s.box, s.sel
+        n_active = s.n_active
         dim = s.st.dim
+        half = n_slabs // 2
+        B = G2P_BLOCK
+        with_stress = stress_block is not None
 
         @ti.func
         def plan():
-            """Runs of slabs with about 1/T of the particles each; a new generation."""
-            ti.loop_config(serialize=True)
-            for _ in range(1):
-                T = n_threads[None]
-                gen[None] += 1
-                for ph in ti.static(range(UPDATE + 1)):
-                    done[ph, 0] = 0
-                total = slab_start[0, n_slabs]
-                split[0] = 0
-                sl = 0
-                for q in range(1, T):
-                    while sl < n_slabs:
-                        if slab_start[0, sl + 1] * T > q * total:
-                            break
-                        sl += 1
-                    split[q] = sl
-                split[T] = n_slabs
-                for q in range(T):
-                    cursor[q, 0] = slab_start[0, split[q]]
+            """Runs of slabs with about 1/T of the particles each (serial: in a prologue)."""
+            T = n_threads[None]
+            total_n = slab_start[0, n_slabs]
+            split[0] = 0
+            sl = 0
+            for q in range(1, T):
+                while sl < n_slabs:
+                    if slab_start[0, sl + 1] * T > q * total_n:
+                        break
+                    sl += 1
+                split[q] = sl
+            split[T] = n_slabs
 
         @ti.func
-        def claimed(phase, sl) -> ti.i32:
-            return ti.atomic_max(claim_f[phase, sl, 0], gen[None]) < gen[None]
+        def start():
+            """A new launch: its first generation follows the last one's; the phases' counts from zero."""
+            gen0[None] = gen[None]
+            halt[None] = 0
+            for ph in ti.static(range(N_PHASES)):
+                total[ph, 0] = 0
 
         @ti.func
-        def wait(phase, total):
-            while ti.atomic_add(done[phase, 0], 0) < total:  # an atomic read: every thread's writes are seen
+        def publish():
+            ti.atomic_add(gen[None], 1)
+
+        @ti.func
+        def wait(phase, target):
+            while ti.atomic_add(total[phase, 0], 0) < target:  # an atomic read: every thread's writes are seen
                 pass
+
+        @ti.func
+        def claimed(phase, sl, g) -> ti.i32:
+            """Slab sl's work of `phase` in generation g taken by the caller (a thread still in an older
+            generation takes nothing: its g is below the claims)."""
+            return ti.atomic_max(claim_f[phase, sl, 0], g) < g
 
         @ti.func
         def slab_rows(sl, body: ti.template(), dt):
@@ -116,43 +137,85 @@ class OwnedSchedule:
                             body(0, ti.Vector([i, j, m]), dt)
 
         @ti.func
-        def node_phase(mine, phase: ti.template(), body: ti.template(), dt):
+        def slab_phase(mine, phase, g, io: ti.template(), dt, update: ti.template()):
+            """P2G's slabs of one colour (phase 0 or 1) or, with `update`, the grid update's (every slab), each
+            thread its own run first, then the others' unclaimed slabs."""
             T = n_threads[None]
             for k in range(T):
                 q = (mine + k) % T
                 sl = split[q]
+                if ti.static(not update):
+                    sl += (sl + phase) % 2  # the run's first slab of this colour
                 while sl < split[q + 1]:
-                    if claimed(phase, sl):
-                        slab_rows(sl, body, dt)
-                        ti.atomic_add(done[phase, 0], 1)
-                    sl += 1
-            wait(phase, n_slabs)
+                    if claimed(phase, sl, g):
+                        if ti.static(update):
+                            slab_rows(sl, update_node, dt)
+                        else:
+                            p2g_slab(0, sl, io)
+                        ti.atomic_add(total[phase, 0], 1)
+                    if ti.static(update):
+                        sl += 1
+                    else:
+                        sl += 2
 
         @ti.func
-        def run(io: ti.template()):
+        def block_phase(mine, which: ti.template(), g, body: ti.template(), io: ti.template()):
+            """body(j0, j1, io, mine) over blocks of B slab-order positions: the blocks starting in the thread's
+            run forwards, then the others' backwards from their end (so a helper meets the owner midway)."""
+            T = n_threads[None]
+            n = n_active[0]
+            for k in range(T):
+                q = (mine + k) % T
+                b0 = (slab_start[0, split[q]] + B - 1) // B
+                b1 = (slab_start[0, split[q + 1]] + B - 1) // B
+                for i in range(b1 - b0):
+                    b = ti.select(k == 0, b0 + i, b1 - 1 - i)
+                    if ti.atomic_max(block_claim[which, b], g) < g:
+                        j0 = b * B
+                        j1 = ti.min(j0 + B, n)
+                        body(j0, j1, io, mine)
+                        ti.atomic_add(total[STRESS + which, 0], j1 - j0)
+
+        @ti.func
+        def once(which, g) -> ti.i32:
+            """Whether the caller does section `which` (0: the stress pass's fold, 1: between substeps) of
+            generation g: the first thread there."""
+            return ti.atomic_max(section[which, 0], g) < g
+
+        @ti.func
+        def run(io: ti.template(), clock: ti.template()):
             T = n_threads[None]
             ti.loop_config(block_dim=1)
             for task in range(T * sel.n_selected[None]):
                 mine = ti.global_thread_idx() % T
-                dt = io[0, 1]
-                for color in range(2):  # a loop, not unrolled: P2G (the bulk of the kernel) compiled once
-                    for k in range(T):
-                        q = (mine + k) % T
-                        sl = split[q]
-                        sl += (sl + color) % 2  # the run's first slab of this colour
-                        while sl < split[q + 1]:
-                            if claimed(color, sl):
-                                p2g_slab(0, sl, io)
-                                ti.atomic_add(done[color, 0], 1)
-                            sl += 2
-                    wait(color, n_slabs // 2)
-                node_phase(mine, UPDATE, update_node, dt)
-                for k in range(T):
-                    q = (mine + k) % T
-                    end = slab_start[0, split[q + 1]]
-                    j0 = ti.atomic_add(cursor[q, 0], G2P_BLOCK)
-                    while j0 < end:
-                        g2p_block(j0, ti.min(j0 + G2P_BLOCK, end), io, mine)
-                        j0 = ti.atomic_add(cursor[q, 0], G2P_BLOCK)
+                while True:
+                    g = ti.atomic_add(gen[None], 0)
+                    if ti.atomic_add(halt[None], 0) != 0:
+                        break
+                    k = g - gen0[None]  # the launch's k-th substep: each phase's count reaches k times its units
+                    n = n_active[0]
+                    if ti.static(with_stress):
+                        block_phase(mine, 0, g, stress_block, io)
+                        wait(STRESS, k * n)
+                        if once(0, g):
+                            fold_stress()
+                            ti.atomic_max(published[0], g)
+                        while ti.atomic_add(published[0], 0) < g:
+                            pass
+                    dt = io[0, 1]
+                    for color in range(2):  # a loop, not unrolled: P2G (the bulk of the kernel) compiled once
+                        slab_phase(mine, color, g, io, dt, False)
+                        wait(color, k * half)
+                    slab_phase(mine, UPDATE, g, io, dt, True)
+                    wait(UPDATE, k * n_slabs)
+                    block_phase(mine, 1, g, g2p_block, io)
+                    wait(G2P, k * n)
+                    if once(1, g):
+                        if between(io, clock):
+                            ti.atomic_add(gen[None], 1)
+                        else:
+                            ti.atomic_add(halt[None], 1)
+                    while ti.atomic_add(gen[None], 0) == g and ti.atomic_add(halt[None], 0) == 0:
+                        pass
 
-        return plan, run
+        return plan, start, publish, run

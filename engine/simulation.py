@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import runtime
+from .device_clock import K as CK
+from .device_clock import most_substeps, new_clock, reach
 from .errors import SimulationDiverged
 from .materials import Kind
 from .particles import Emitter, ParticleSet
@@ -128,6 +130,9 @@ class Simulation:
         self._last_dt = 0.0
         self._travel = 0.0  # cells the fastest particle may have moved since the last binning
         self._rebin()
+        if solver.many is not None:
+            self._clock = new_clock(self.time_cfg, self._dx, self._slab_budget, GRADV_LIMIT, ADVECTIVE_LIMIT)
+            self._clock[CK["max_substeps"]] = most_substeps(self.capacity, self.time_cfg.check_every)
         self.solver.run_checks(self._io.check)  # compiled now rather than while stepping
         first = self.diagnostics()
         self.initial_diagnostics = first
@@ -248,6 +253,30 @@ class Simulation:
         self.step_count += 1
         return self.step_count % self.time_cfg.check_every == 0
 
+    def _many(self, t_end: float, dt: float, c: float, v: float, stats: StepStats) -> bool:
+        """Substeps from this one (dt, c, v: the host's plan of it) until the device's clock stops them (a
+        re-binning or a check due, t_end); the host's record of them, as `_stepped` made it of each; True
+        when the checks are due."""
+        clock = self._clock
+        clock[CK["t_end"]], clock[CK["t_reach"]] = t_end, reach(t_end)
+        clock[CK["dt"]], clock[CK["c"]], clock[CK["v"]] = dt, c, v
+        clock[CK["t"]], clock[CK["step"]] = self.t, self.step_count
+        clock[CK["last_dt"]], clock[CK["travel"]] = self._last_dt, self._travel
+        self.solver.many(self._io.step, clock)
+        (self.t, step, self._last_dt, self._travel, done, dt_min, dt_max, cdt,
+         vdt) = clock[CK["t"]:].tolist()
+        self.step_count = int(step)
+        self._maxima = self._io.step[self.world, 2:]
+        stats.substeps += int(done)
+        stats.dt_min = min(stats.dt_min, dt_min)
+        stats.dt_max = max(stats.dt_max, dt_max)
+        dx = self._dx
+        if (wave := cdt / dx) > stats.cfl_wave:  # the largest c dt / dx: division is monotone
+            stats.cfl_wave = wave
+        if (advective := vdt / dx) > stats.cfl_advective:
+            stats.cfl_advective = advective
+        return self.step_count % self.time_cfg.check_every == 0
+
     def _reached(self, t_end: float) -> bool:
         return self.t >= t_end - 1e-12 * max(1.0, t_end)
 
@@ -262,10 +291,14 @@ class Simulation:
             if rebin:
                 self._rebin()
             io[w, 1] = dt
-            s.substep(io)
+            if s.many is not None:  # this substep and those after it on the device (engine.device_clock)
+                check = self._many(t_end, dt, c, v, stats)
+            else:
+                s.substep(io)
+                check = self._stepped(dt, c, v, io[w, 2:], stats)
             if not s.stepped:  # a fresh solver's first substep compiled the kernel: not stepping time
                 s.stepped, t0 = True, time.perf_counter()
-            if self._stepped(dt, c, v, io[w, 2:], stats):
+            if check:
                 self._check(stats)
         stats.wall = time.perf_counter() - t0
         if final_check:

@@ -16,6 +16,7 @@ The kernels are assembled from small builders, each with one job:
 import taichi as ti
 
 from . import runtime
+from .device_clock import one_substep_clock
 from .diagnostics import CHECK, CI, DI, DIAG, FRAME_BLOCK, N_CHECK, N_DIAG, FramePass
 from .emission import build_emit
 from .launch import fast
@@ -105,6 +106,7 @@ class Solver:
         self.order, self.slab_start, self.n_binned = self.scatter.order, self.scatter.slab_start, self.scatter.n_binned
         self.n_slabs = self.scatter.n_slabs
         self.stepped = False  # set by the first substep (which compiles the kernel)
+        self._one_clock = one_substep_clock()
         # every per-particle field of the stepping state (what binning moves between pool slots)
         self.particle_state = [f for f in (self.x, self.v, self.C, self.F, self.J,
                                            *(getattr(self, a) for a in st.aux_states), self.plastic_work,
@@ -118,8 +120,10 @@ class Solver:
         tr = build_transfer(self, mat.constitutive)
         colored = st.scatter == "colored"
         p2g_colored = self.scatter.build(tr.stencil_base, tr.p2g_particle, self.particle_state) if colored else None
-        substep, find_box = build_substep(self, tr, p2g_colored)
-        self.substep, self.find_box = fast(substep), fast(find_box)  # engine.launch: ~2 us a launch, not ~35
+        substep, find_box, many = build_substep(self, tr, p2g_colored)
+        self.find_box = fast(find_box)  # engine.launch: ~2 us a launch, not ~35
+        self.many = fast(many) if many is not None else None  # several substeps a launch (engine.device_clock)
+        self.substep = fast(substep) if substep is not None else self._one_substep
         self.rebin = fast(self.scatter.rebin) if colored else None
         self.frame.build(mat)
         self.frame_end, self.run_checks = fast(self.frame.frame_end), fast(self.frame.run_checks)
@@ -127,6 +131,10 @@ class Solver:
         self._build_state_kernels(mat)
         if st.emitters:
             self.emit = build_emit(self)
+
+    def _one_substep(self, io) -> None:
+        """One substep of io's dt with `many` (a solver on the owned schedule compiles no `substep`)."""
+        self.many(io, self._one_clock)
 
     def _build_state_kernels(self, mat) -> None:
         """load (a scene's particles into a world), configure (a world's settings), reset (a world's fields to

@@ -19,6 +19,8 @@ boxes and each world works on its own.
 
 import taichi as ti
 
+from .device_clock import K, build_clock
+
 G2P_BLOCK = 64  # particles per G2P task on the CPU
 
 
@@ -64,16 +66,10 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
                 if ti.static(stress):
                     affine, c2_ = tr.stress_particle(p, dt, D_inv)
                     c2 = ti.max(c2, c2_)
-            if ti.static(owned and stress):  # the thread's own slot (a line of its own), folded after the loop
-                q = ti.global_thread_idx() % ow_threads[None]  # (a larger pool shares slots: still atomic)
-                ti.atomic_min(ow_reach[q, 2], lo)
-                ti.atomic_max(ow_reach[q, 3], hi)
-                ti.atomic_max(ow_peak[q, 2], c2)
-            else:
-                ti.atomic_min(target[w, 0], lo)
-                ti.atomic_max(target[w, 1], hi)
-                if ti.static(stress):
-                    ti.atomic_max(max_c[w], c2)
+            ti.atomic_min(target[w, 0], lo)
+            ti.atomic_max(target[w, 1], hi)
+            if ti.static(stress):
+                ti.atomic_max(max_c[w], c2)
 
     @ti.func
     def empty_box(target: ti.template()):
@@ -104,21 +100,10 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
             max_c[w] = 0.0
             d_inv[w] = D_inv_factor / (dxf[w] * dxf[w])
         if ti.static(s.st.stress_pass):
-            if ti.static(owned):
-                ti.loop_config(serialize=True)
-                for q in range(ow_threads[None]):
-                    ow_peak[q, 2] = 0.0
-                    ow_reach[q, 2] = grid_n[0]
-                    ow_reach[q, 3] = ti.zero(grid_n[0])
             particle_box(io, box, True)
         ti.loop_config(serialize=True)
         for k in range(sel.n_selected[None]):
             w = sel.selected[k]
-            if ti.static(owned and s.st.stress_pass):  # one world: the threads' slots into it
-                for q in range(ow_threads[None]):
-                    box[0, 0] = ti.min(box[0, 0], ow_reach[q, 2])
-                    box[0, 1] = ti.max(box[0, 1], ow_reach[q, 3])
-                    max_c[0] = ti.max(max_c[0], ow_peak[q, 2])
             if ti.static(images):  # a wall node's mirror lies as far inside the face as the node beyond it
                 lo, hi = box[w, 0], box[w, 1]
                 for d in ti.static(range(dim)):
@@ -188,27 +173,6 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
             ti.atomic_min(ow_reach[slot, 0], lo)
             ti.atomic_max(ow_reach[slot, 1], hi)
 
-    @ti.func
-    def owned_slots(fold: ti.template()):
-        """Before the loop (fold False) every thread's slot set empty; after it (True) folded into world 0's."""
-        ti.loop_config(serialize=True)
-        for q in range(ow_threads[None]):
-            if ti.static(fold):
-                max_v[0] = ti.max(max_v[0], ow_peak[q, 0])
-                max_gradv[0] = ti.max(max_gradv[0], ow_peak[q, 1])
-                if ti.static(not s.st.stress_pass):
-                    next_box[0, 0] = ti.min(next_box[0, 0], ow_reach[q, 0])
-                    next_box[0, 1] = ti.max(next_box[0, 1], ow_reach[q, 1])
-            else:
-                ow_peak[q, 0] = 0.0
-                ow_peak[q, 1] = 0.0
-                ow_reach[q, 0] = grid_n[0]
-                ow_reach[q, 1] = ti.zero(grid_n[0])
-
-    plan = run = None
-    if owned:
-        plan, run = s.scatter.owned.build(s.scatter.p2g_slab, tr.update_node, g2p_block)
-
     @ti.kernel
     def substep(io: ti.types.ndarray()):
         sel.select(io)
@@ -220,13 +184,7 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
             max_gradv[w] = 0.0
             next_box[w, 0] = grid_n[w]
             next_box[w, 1] = ti.zero(grid_n[w])
-        if ti.static(owned):  # one loop: scatter, grid update and gather, each thread on its own slabs
-            plan()
-            owned_slots(False)
-            run(io)
-            owned_slots(True)
-        else:
-            scatter_update_gather(io)
+        scatter_update_gather(io)
         ti.loop_config(serialize=True)
         for k in range(sel.n_selected[None]):
             w = sel.selected[k]
@@ -304,4 +262,102 @@ def build_substep(s, tr, p2g_colored):  # noqa: C901 - the substep of one solver
         empty_box(next_box)
         particle_box(io, next_box, False)
 
-    return substep, find_box
+    if owned:  # one world on its pinned threads: launches of several substeps (engine.owned_schedule)
+        return None, find_box, build_many(s, tr, g2p_block, D_inv_factor)
+    return substep, find_box, None
+
+
+def build_many(s, tr, g2p_block, D_inv_factor):
+    """The kernel many(io, clock) of one world on the owned schedule: substeps from the host's dt in io
+    until the device clock (engine.device_clock) ends the launch, each substep's prologue (the box, the
+    maxima, the runs of slabs) done by one thread between the substeps."""
+    x, grid_n, dxf, box, next_box, d_inv, S = s.x, s.grid_n, s.dx, s.box, s.next_box, s.d_inv, s.st.stencil
+    max_c, max_v, max_gradv, sel = s.max_c, s.max_v, s.max_gradv, s.sel
+    ow = s.scatter.owned
+    peak, reach, n_threads = ow.peak, ow.reach, ow.n_threads
+    stress_pass = s.st.stress_pass
+    begin, clock_step = build_clock()
+
+    @ti.func
+    def prologue(io: ti.template()):
+        """The next substep's box, maxima, slots and runs (engine.substep's stress_and_box for one world)."""
+        if ti.static(stress_pass):  # the stress pass finds the box
+            box[0, 0] = grid_n[0]
+            box[0, 1] = ti.zero(grid_n[0])
+        else:
+            box[0, 0] = next_box[0, 0]
+            box[0, 1] = ti.max(next_box[0, 1], next_box[0, 0])  # no particles: an empty box
+        max_c[0] = 0.0
+        d_inv[0] = D_inv_factor / (dxf[0] * dxf[0])
+        max_v[0] = 0.0
+        max_gradv[0] = 0.0
+        next_box[0, 0] = grid_n[0]
+        next_box[0, 1] = ti.zero(grid_n[0])
+        plan()
+        for q in range(n_threads[None]):  # every thread's slot empty (a line of its own)
+            peak[q, 0] = 0.0
+            peak[q, 1] = 0.0
+            peak[q, 2] = 0.0
+            reach[q, 0] = grid_n[0]
+            reach[q, 1] = ti.zero(grid_n[0])
+            reach[q, 2] = grid_n[0]
+            reach[q, 3] = ti.zero(grid_n[0])
+
+    @ti.func
+    def stress_block(j0, j1, io: ti.template(), slot):
+        """The stress pass (engine.transfer.stress_particle) of pool slots [j0, j1) and their stencils' box,
+        into the thread's slot."""
+        dt, D_inv = io[0, 1], d_inv[0]
+        lo, hi = grid_n[0], ti.zero(grid_n[0])
+        c2 = 0.0
+        for p in range(j0, j1):
+            base, fx = tr.stencil_base(0, x[p])
+            lo, hi = ti.min(lo, base), ti.max(hi, base + S)
+            affine, c2_ = tr.stress_particle(p, dt, D_inv)
+            c2 = ti.max(c2, c2_)
+        ti.atomic_min(reach[slot, 2], lo)
+        ti.atomic_max(reach[slot, 3], hi)
+        ti.atomic_max(peak[slot, 2], c2)
+
+    @ti.func
+    def fold_stress():
+        for q in range(n_threads[None]):
+            box[0, 0] = ti.min(box[0, 0], reach[q, 2])
+            box[0, 1] = ti.max(box[0, 1], reach[q, 3])
+            max_c[0] = ti.max(max_c[0], peak[q, 2])
+        box[0, 1] = ti.max(box[0, 1], box[0, 0])
+
+    @ti.func
+    def between(io: ti.template(), clock: ti.template()) -> ti.i32:
+        """The substep's maxima and next box from the threads' slots, into io; the clock's record; the next
+        substep's dt and prologue when the launch goes on."""
+        for q in range(n_threads[None]):
+            max_v[0] = ti.max(max_v[0], peak[q, 0])
+            max_gradv[0] = ti.max(max_gradv[0], peak[q, 1])
+            if ti.static(not stress_pass):
+                next_box[0, 0] = ti.min(next_box[0, 0], reach[q, 0])
+                next_box[0, 1] = ti.max(next_box[0, 1], reach[q, 1])
+        io[0, 2] = max_c[0]
+        io[0, 3] = max_v[0]
+        io[0, 4] = max_gradv[0]
+        go = clock_step(clock, max_c[0], max_v[0], max_gradv[0])
+        if go:
+            io[0, 1] = ti.cast(clock[K["dt"]], float)  # rounded to the substep's precision, as the host's store is
+            prologue(io)
+        return go
+
+    plan, start, publish, run = ow.build(s.scatter.p2g_slab, tr.update_node, g2p_block,
+                                         stress_block if stress_pass else None, fold_stress, between)
+
+    @ti.kernel
+    def many(io: ti.types.ndarray(), clock: ti.types.ndarray()):
+        sel.select(io)
+        ti.loop_config(serialize=True)
+        for _ in range(1):
+            start()
+            begin(clock)
+            prologue(io)
+            publish()
+        run(io, clock)
+
+    return many
