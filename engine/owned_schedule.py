@@ -1,4 +1,4 @@
-"""The CPU substep of one world on several threads: one parallel loop, each pool thread on its own slabs.
+"""The CPU substeps of one world on several threads: one parallel loop a launch, each thread on its own slabs.
 
 Two costs kept the second core from paying off on substeps of a millisecond or less (measured on the
 2-core machine, mpm128's 9,000 particles; `benchmarks/throughput.py`):
@@ -9,20 +9,30 @@ Two costs kept the second core from paying off on substeps of a millisecond or l
 - Tasks went to whichever thread was free, so a particle scattered by one core in P2G was gathered by the
   other in G2P, and its cache lines, and those of the grid nodes around it, moved between the cores.
 
-Here the whole scatter-update-gather runs as one parallel loop of T tasks, one per pool thread (pinned to
-a core of its own: engine.cpu_pool). Each thread owns a contiguous run of slabs holding about 1/T of the
-particles (planned once per substep from the binning's slab counts) and works on its own particles and
-nodes in every phase: P2G's two colours (its slabs of each), the grid update (the node rows of its slabs),
-G2P (its particles, in slab order, in blocks). (Image walls keep the pool's schedule: their folds in this
-loop doubled its compile time.) A thread done with its own work
-takes what the others have not begun (a slab, or a block of particles), so a late or slow thread holds no
-phase up; a thread that finds a phase's work all taken waits until all of it is done (a counter of finished
-units), then goes on to the next. A thread that never comes (a kernel compiled where the pool was smaller)
-leaves its work to the others: no phase waits for a thread, only for work that a running thread holds.
+Here a launch runs several substeps (until engine.device_clock ends it: a re-binning or a check due,
+t_end) as one parallel loop of T tasks, one per pool thread (pinned to a core of its own: engine.cpu_pool).
+Each thread owns a contiguous run of slabs holding about 1/T of the particles (planned each substep from
+the binning's slab counts) and works on its own particles and nodes in every phase: (the stress pass: its
+particles, in blocks), P2G's two colours (its slabs of each), the grid update (the node rows of its slabs),
+G2P (its particles, in slab order, in blocks). (Image walls and emitters keep the pool's schedule: their
+folds in this loop doubled its compile time.) A thread done with its own work takes what the others have
+not begun (a slab, or a block of particles), so a late or slow thread holds no phase up; a thread that
+finds a phase's work all taken waits until all of it is done (a count of finished units since the launch
+began), then goes on to the next. What is serial between two phases (the stress pass's fold of the box)
+or two substeps (the maxima, the clock, the next substep's box and runs) is done by the first thread
+there while the others wait for it. A thread that never comes (a kernel compiled where the pool was
+smaller) leaves its work to the others: nothing waits for a thread, only for work or a section that a
+running thread holds.
+
+Between substeps the threads wait busily inside the loop rather than in the pool: on a virtual machine
+that halts an idle vCPU at once (cpuidle haltpoll with no poll time), one launch per substep woke each
+pool thread from a halt every substep, and water at 2 threads ran 1.26-1.37x one thread; with 16
+substeps a launch it ran 1.74x (benchmarks/throughput.py, docs/benchmarks.md).
 
 Which thread does a slab or a block changes nothing in the sums: each slab is scattered serially in its
 order and the colours one after the other, as with the pool's own schedule, so the results are the same to
-the bit. Claims carry the substep's generation number, so nothing is cleared between substeps.
+the bit. Claims carry the substep's generation number, so nothing is cleared between substeps, and a thread
+still in an older substep (it read the generation, then was held up) claims nothing of a newer one.
 """
 
 import taichi as ti

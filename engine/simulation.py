@@ -132,7 +132,7 @@ class Simulation:
         self._rebin()
         if solver.many is not None:
             self._clock = new_clock(self.time_cfg, self._dx, self._slab_budget, GRADV_LIMIT, ADVECTIVE_LIMIT)
-            self._clock[CK["max_substeps"]] = most_substeps(self.capacity, self.time_cfg.check_every)
+            self._most_substeps = most_substeps(self.capacity, self.time_cfg.check_every)
         self.solver.run_checks(self._io.check)  # compiled now rather than while stepping
         first = self.diagnostics()
         self.initial_diagnostics = first
@@ -262,6 +262,8 @@ class Simulation:
         clock[CK["dt"]], clock[CK["c"]], clock[CK["v"]] = dt, c, v
         clock[CK["t"]], clock[CK["step"]] = self.t, self.step_count
         clock[CK["last_dt"]], clock[CK["travel"]] = self._last_dt, self._travel
+        # a fresh solver's first launch compiles the kernel: one substep, so no stepping is counted as compiling
+        clock[CK["max_substeps"]] = self._most_substeps if self.solver.stepped else 1
         self.solver.many(self._io.step, clock)
         (self.t, step, self._last_dt, self._travel, done, dt_min, dt_max, cdt,
          vdt) = clock[CK["t"]:].tolist()
