@@ -21,17 +21,7 @@ import throughput  # noqa: E402 - the rows' scenes
 
 
 def measure(row: str, threads: int, rounds: int, substeps: int) -> dict:
-    from engine import Simulation, TimeStepping, Walls
-
-    spec = throughput.ROWS[row]
-    if row == "cube":
-        domain, objects, gravity, dt = throughput.cube_scene()
-    elif spec["example"] == "mpm3d.py":
-        domain, objects, gravity, dt = throughput.mpm3d_scene()
-    else:
-        domain, objects, gravity, dt = throughput.mpm128_scene(spec["quality"], all_water=row == "water")
-    sim = Simulation(domain, objects, walls=Walls.all("separate"), time=TimeStepping(fixed_dt=dt), gravity=gravity,
-                     mass_model="consistent" if row == "cube" else "legacy", threads=threads)
+    sim, dt = throughput.engine_simulation(row, threads)
     if sim.solver.many is None:
         raise SystemExit(f"{row}: not on the owned schedule (threads not pinned?): nothing to compare")
     sim.advance(21 * dt)

@@ -152,7 +152,8 @@ def cube_scene():
         (0.0, -9.81, 0.0), 2e-4
 
 
-def run_engine(row: str, threads: int, substeps: int) -> dict:
+def engine_simulation(row: str, threads: int):
+    """(the row's Simulation on this engine, its fixed dt)."""
     from engine import Simulation, TimeStepping, Walls
 
     spec = ROWS[row]
@@ -163,8 +164,12 @@ def run_engine(row: str, threads: int, substeps: int) -> dict:
     else:
         domain, objects, gravity, dt = mpm128_scene(spec["quality"], all_water=row == "water")
     mass_model = "consistent" if row == "cube" else "legacy"
-    sim = Simulation(domain, objects, walls=Walls.all("separate"), time=TimeStepping(fixed_dt=dt),
-                     gravity=gravity, mass_model=mass_model, threads=threads)
+    return Simulation(domain, objects, walls=Walls.all("separate"), time=TimeStepping(fixed_dt=dt),
+                      gravity=gravity, mass_model=mass_model, threads=threads), dt
+
+
+def run_engine(row: str, threads: int, substeps: int) -> dict:
+    sim, dt = engine_simulation(row, threads)
     sim.advance(dt)
     import taichi as ti
 

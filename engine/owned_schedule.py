@@ -44,6 +44,8 @@ LINE = 16  # i32 per cache line: each counter and claim on a line of its own (no
 UPDATE = 2  # the phases with slab claims: P2G's colours 0 and 1, then the grid update
 STRESS, G2P = 3, 4  # the phases over blocks of particles: the stress pass (3D, costly updates), G2P
 N_PHASES = 5
+FOLD, BETWEEN = 5, 6  # the other waits counted in `idle`: for the stress pass's fold, between substeps
+IDLE = ("p2g_colour_0", "p2g_colour_1", "grid_update", "stress_pass", "g2p", "stress_fold", "between_substeps")
 
 
 class OwnedSchedule:
@@ -63,6 +65,9 @@ class OwnedSchedule:
         self.total = ti.field(ti.i32, (N_PHASES, LINE))  # units done per phase since the launch began
         self.section = ti.field(ti.i32, (2, LINE))  # the one-thread sections' claims: stress fold, between
         self.published = ti.field(ti.i32, LINE)  # the last generation whose stress fold is done
+        # polls each thread spent waiting, per phase (IDLE: P2G's colours, update, stress, G2P, the stress
+        # fold, between substeps), a line per thread: where the second thread is lost (benchmarks/thread_idle.py)
+        self.idle = ti.field(ti.i64, (MAX_THREADS, LINE))
         # each thread's slots, a line of them its own (atomics on one shared line made the cores trade it every
         # block: water 8 % at 2 threads): peak [q, 0..2] = G2P's largest squared speed and squared velocity
         # gradient, the stress pass's largest squared wave speed; reach [q, 0..3] = the boxes (lo, hi) that G2P's
@@ -116,10 +121,14 @@ class OwnedSchedule:
         def publish():
             ti.atomic_add(gen[None], 1)
 
+        idle = self.idle
+
         @ti.func
-        def wait(phase, target):
+        def wait(mine, phase, target):
+            polls = ti.i64(0)
             while ti.atomic_add(total[phase, 0], 0) < target:  # an atomic read: every thread's writes are seen
-                pass
+                polls += 1
+            idle[mine, phase] += polls  # the thread's own line (a larger pool shares: still each its own cell)
 
         @ti.func
         def claimed(phase, sl, g) -> ti.i32:
@@ -206,26 +215,30 @@ class OwnedSchedule:
                     n = n_active[0]
                     if ti.static(with_stress):
                         block_phase(mine, 0, g, stress_block, io)
-                        wait(STRESS, k * n)
+                        wait(mine, STRESS, k * n)
                         if once(0, g):
                             fold_stress()
                             ti.atomic_max(published[0], g)
+                        polls = ti.i64(0)
                         while ti.atomic_add(published[0], 0) < g:
-                            pass
+                            polls += 1
+                        idle[mine, FOLD] += polls
                     dt = io[0, 1]
                     for color in range(2):  # a loop, not unrolled: P2G (the bulk of the kernel) compiled once
                         slab_phase(mine, color, g, io, dt, False)
-                        wait(color, k * half)
+                        wait(mine, color, k * half)
                     slab_phase(mine, UPDATE, g, io, dt, True)
-                    wait(UPDATE, k * n_slabs)
+                    wait(mine, UPDATE, k * n_slabs)
                     block_phase(mine, 1, g, g2p_block, io)
-                    wait(G2P, k * n)
+                    wait(mine, G2P, k * n)
                     if once(1, g):
                         if between(io, clock):
                             ti.atomic_add(gen[None], 1)
                         else:
                             ti.atomic_add(halt[None], 1)
+                    polls = ti.i64(0)
                     while ti.atomic_add(gen[None], 0) == g and ti.atomic_add(halt[None], 0) == 0:
-                        pass
+                        polls += 1
+                    idle[mine, BETWEEN] += polls
 
         return plan, start, publish, run
