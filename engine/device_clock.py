@@ -2,9 +2,10 @@
 
 Between two substeps the host (engine.simulation) picks the next dt from the last substep's maxima
 (`_next_dt`), adds to its count of cells travelled since the binning and asks whether a re-binning is due
-(`_needs_rebin`), and records the substep (`_stepped`, `StepStats.add`). `clock_step` does the same on the
-device in f64, operation for operation, so a launch of many substeps (engine.owned_schedule's `run_many`)
-takes the very dt, and so the very bits, that one launch per substep took. Taichi compiles with fast math,
+(`_needs_rebin`), and records the substep (`_stepped`, `StepStats.add`). `build_clock`'s `step` does the
+same on the device in f64, operation for operation, so a launch of several substeps (engine.substep's
+`many`, on engine.owned_schedule's loop) takes the very dt, and so the very bits, that one launch per
+substep took. Taichi compiles with fast math,
 which may fuse a product into a following sum, reassociate products, or turn two divisions by one value
 into a reciprocal and two products; the arithmetic here is laid out so none of that can change a bit: every
 sum is of a quotient or of loaded values (never of a product), each division has a divisor of its own
@@ -13,7 +14,7 @@ divides by dx once: division is monotone, so that is the largest quotient to the
 are tested on their bits (fast math may assume no NaN) and hand the next substep back to the host.
 
 A launch stops before a substep whose re-binning is due (the host re-bins and launches again), after a
-substep at the check cadence (the host runs the checks), at t_end, and after `MAX_SUBSTEPS` substeps.
+substep at the check cadence (the host runs the checks), at t_end, and after `most_substeps` substeps.
 """
 
 import math

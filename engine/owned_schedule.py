@@ -26,8 +26,8 @@ running thread holds.
 
 Between substeps the threads wait busily inside the loop rather than in the pool: on a virtual machine
 that halts an idle vCPU at once (cpuidle haltpoll with no poll time), one launch per substep woke each
-pool thread from a halt every substep, and water at 2 threads ran 1.26-1.37x one thread; with 16
-substeps a launch it ran 1.74x (benchmarks/throughput.py, docs/benchmarks.md).
+pool thread from a halt every substep; 16 substeps a launch against one, alternating in one process at
+2 threads, ran 3-38 % faster on the throughput rows (benchmarks/substeps_per_launch.py, docs/benchmarks.md).
 
 Which thread does a slab or a block changes nothing in the sums: each slab is scattered serially in its
 order and the colours one after the other, as with the pool's own schedule, so the results are the same to
