@@ -280,7 +280,7 @@ class Simulation:
         return self.step_count % self.time_cfg.check_every == 0
 
     def _reached(self, t_end: float) -> bool:
-        return self.t >= t_end - 1e-12 * max(1.0, t_end)
+        return self.t >= reach(t_end)
 
     def advance(self, t_end: float, *, final_check: bool = True) -> StepStats:
         """Step until time t_end (s). Raises SimulationDiverged when a check fails (the checks of the last
