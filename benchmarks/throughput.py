@@ -18,7 +18,10 @@ hits them alike); `machine`, the machine's own scaling to the most threads, meas
 before its runs (benchmarks/core_scaling.py: n processes that share nothing against one alone; the ceiling
 of any speed-up at that moment, about 2.0 on a quiet dedicated 2-core machine); the spread of the engine's
 repeats ((max - min) / median: on a shared virtual machine it can pass 20 % at 2 threads, and a speed-up
-then means little); and CPU time over wall time of the timed substeps (how many cores were really busy).
+then means little); CPU time over wall time of the timed substeps (how many cores were really busy); and
+`steal`, the share of all CPUs' time the hypervisor gave to others during the engine's timed substeps
+(median; /proc/stat's steal count, where the guest has one): a host that takes the vCPUs shows here, a
+host that slows them (shared caches, memory, clock) does not.
 `startup` is the engine's seconds from process start to the end of its first substep (compilation or
 cache load included). The load average is printed before and after: on a loaded machine the thread
 scaling cannot show; so is how the idle CPUs wait (cpuidle: a virtual machine that halts an idle vCPU at
@@ -89,16 +92,33 @@ def run_reference(row: str, threads: int, substeps: int) -> dict:
     for _ in range(20):
         ns["substep"]()
     ti.sync()
-    t0, c0 = time.perf_counter(), time.process_time()
+    steal0, t0, c0 = host_steal(), time.perf_counter(), time.process_time()
     for _ in range(substeps):
         ns["substep"]()
     ti.sync()
-    return timed(n, substeps, t0, c0)
+    return timed(n, substeps, t0, c0, steal0)
 
 
-def timed(n: int, substeps: int, t0: float, c0: float) -> dict:
+def host_steal() -> tuple[int, int] | None:
+    """(steal, total) jiffies of all CPUs so far (/proc/stat): the time the hypervisor ran something else
+    while this guest's vCPUs wanted to run. None where there is no such count."""
+    try:
+        with open("/proc/stat") as f:
+            fields = [int(v) for v in f.readline().split()[1:]]
+    except (OSError, ValueError):
+        return None
+    return (fields[7], sum(fields[:8])) if len(fields) >= 8 else None
+
+
+def timed(n: int, substeps: int, t0: float, c0: float, steal0: tuple[int, int] | None = None) -> dict:
+    """The rate and CPU/wall of `substeps` substeps of n particles since (t0, c0); with `steal0` (host_steal()
+    at t0) also the share of the CPUs' time the host took meanwhile (None if not counted)."""
     wall = time.perf_counter() - t0
-    return {"n": n, "rate": n * substeps / wall, "cpu_wall": (time.process_time() - c0) / wall}
+    out = {"n": n, "rate": n * substeps / wall, "cpu_wall": (time.process_time() - c0) / wall}
+    steal1 = host_steal() if steal0 else None
+    if steal1:
+        out["steal"] = (steal1[0] - steal0[0]) / max(steal1[1] - steal0[1], 1)
+    return out
 
 
 # ---------------------------------------------------------------- this engine
@@ -178,13 +198,13 @@ def run_engine(row: str, threads: int, substeps: int) -> dict:
     sim.advance(20 * dt)
     ti.sync()
     steps0 = sim.step_count
-    t0, c0 = time.perf_counter(), time.process_time()
+    steal0, t0, c0 = host_steal(), time.perf_counter(), time.process_time()
     sim.advance(sim.t + substeps * dt)
     ti.sync()
     scatter = getattr(sim.solver, "scatter", None)
     schedule = ("serial" if threads == 1 else
                 "owned" if getattr(scatter, "owned", None) is not None else "pool")  # pool: threads not pinned
-    return dict(timed(sim.n_active, sim.step_count - steps0, t0, c0), startup=startup, schedule=schedule)
+    return dict(timed(sim.n_active, sim.step_count - steps0, t0, c0, steal0), startup=startup, schedule=schedule)
 
 
 # ---------------------------------------------------------------- driver
@@ -257,7 +277,7 @@ def main(argv=None) -> int:
     if idle:
         print(f"cpuidle: {idle}")
     print(f"{'row':<9} {'threads':>7} {'particles':>9} {'taichi':>10} {'engine':>10} {'ratio':>6} "
-          f"{'speedup':>7} {'machine':>7} {'spread':>7} {'cpu/wall':>8} {'startup':>7}"
+          f"{'speedup':>7} {'machine':>7} {'spread':>7} {'cpu/wall':>8} {'steal':>6} {'startup':>7}"
           + (f" {'baseline':>10} {'new/base':>8}" if args.baseline else ""))
     results, most = [], max(args.threads)
     for row in args.rows:
@@ -289,6 +309,7 @@ def main(argv=None) -> int:
                    "engine_spread": spread, "engine_rates": rates, "machine_scaling": cores,
                    "machine_scalings": machine if threads == most else [],
                    "engine_cpu_wall": median(ours, "cpu_wall"), "reference_cpu_wall": median(ref, "cpu_wall"),
+                   "engine_steal": median([r for r in ours if "steal" in r], "steal"),
                    "startup_s": median(ours, "startup"), "baseline_rate": r_base,
                    "new_over_baseline": r_ours / r_base if r_base else None,
                    "engine_schedules": [r.get("schedule") for r in ours]}
@@ -296,7 +317,9 @@ def main(argv=None) -> int:
             line = (f"{row:<9} {threads:>7} {ours[0]['n']:>9} {fmt(r_ref):>10} {fmt(r_ours):>10} "
                     f"{fmt(res['ratio'], '.2f'):>6} {fmt(speedup, '.2f'):>7} {fmt(cores, '.2f'):>7} "
                     f"{100 * spread:>5.0f} % "
-                    f"{fmt(res['engine_cpu_wall'], '.2f'):>8} {fmt(res['startup_s'], '.1f'):>7}")
+                    f"{fmt(res['engine_cpu_wall'], '.2f'):>8} "
+                    f"{fmt(None if res['engine_steal'] is None else 100 * res['engine_steal'], '.1f'):>4} % "
+                    f"{fmt(res['startup_s'], '.1f'):>7}")
             if args.baseline:
                 line += f" {fmt(r_base):>10} {fmt(res['new_over_baseline'], '.2f'):>8}"
             unpinned = res["engine_schedules"].count("pool")
