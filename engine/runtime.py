@@ -97,6 +97,8 @@ def init(arch: str = "cpu", threads: int | None = None, precision: str = "f32", 
 
     taichi_frontend.memoize_pos_info()  # a third of every first launch's front end (engine.taichi_frontend)
     taichi_frontend.memoize_sources()  # each function's source read once, not at every inlined call
+    taichi_frontend.short_lines_as_they_are()  # an excerpt's short lines without textwrap
+    taichi_frontend.class_check_from_linecache()  # each @ti.kernel's class check without inspect's module walk
     before = cpu_pool.thread_ids()
     ti.init(**kwargs)
     started = cpu_pool.thread_ids() - before

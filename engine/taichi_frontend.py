@@ -12,13 +12,32 @@ It also reads each function's source once (`memoize_sources`): Taichi reads it w
 (a tokenize of the file's lines) at every inlined call of a `ti.func`, 295 reads of 68 functions in the
 first point of the block drop (0.10 s of its front end). The memo is keyed on the function's code object,
 whose source cannot change while the code runs.
+
+Two more of the front end's costs are a standard library's slow paths for what is a line's own text:
+
+- `short_lines_as_they_are`: an excerpt's lines go through `textwrap.TextWrapper(width=80).wrap`, which
+  splits every line into chunks by a regular expression and joins them again (about 15 us a line, two lines
+  an excerpt; 0.3 s of a block-drop build). For one printable line of at most `width` characters that is the
+  line without its trailing spaces (nothing for a blank line), which is what it now takes; longer lines,
+  and lines with tabs or other unprintable characters, still go through textwrap.
+- `class_check_from_linecache`: every `@ti.kernel` asks whether it is defined in a class body by reading
+  the defining frame's line with `inspect.getframeinfo`, whose module lookup walks every loaded module for a
+  frame (about 1-2 ms a kernel, ~100 kernels a solver build). It now reads that line from `linecache`, the
+  same lines `inspect` reads.
+
+With VERIFY each of them also computes the answer the slow way and counts any difference.
 """
 
 from __future__ import annotations
 
+import linecache
+import sys
+
 MAX_ENTRIES = 200_000  # about 300 bytes each; cleared when full
 STATS = {"hits": 0, "misses": 0, "mismatches": 0}
 SOURCE_STATS = {"hits": 0, "misses": 0, "mismatches": 0}
+WRAP_STATS = {"short": 0, "wrapped": 0, "mismatches": 0}  # lines taken as they are, through textwrap
+CLASS_STATS = {"checks": 0, "mismatches": 0}
 VERIFY = False  # True: every hit is formatted again by Taichi and compared (STATS["mismatches"]; the tests)
 
 
@@ -93,3 +112,87 @@ def memoize_sources() -> bool:
         return getsourcelines
 
     return _install(kernel_impl, "getsourcelines", memoized)
+
+
+def _plain_options(w) -> bool:
+    """A TextWrapper with textwrap's defaults but for its width (as Taichi's: TextWrapper(width=80))."""
+    return (w.width > 0 and not w.initial_indent and not w.subsequent_indent and w.expand_tabs
+            and w.replace_whitespace and w.drop_whitespace and not w.fix_sentence_endings
+            and w.max_lines is None)
+
+
+def short_lines_as_they_are() -> bool:
+    """Give Taichi's excerpts a TextWrapper that takes a short printable line as it is (once); False where
+    the front end's layout is not the one expected.
+
+    Exact: in a printable line (no tab, newline or other whitespace but the space) of at most `width`
+    characters every chunk fits on the first line, whose leading spaces textwrap keeps; of its whitespace
+    it drops only the run at the end, one chunk; a blank line gives no line at all."""
+    try:
+        from taichi.lang.ast import ast_transformer_utils as utils
+    except ImportError:
+        return False
+    base = getattr(utils, "TextWrapper", None)
+    if base is None:
+        return False
+    if not getattr(base, "short_lines_as_they_are", False):
+        utils.TextWrapper = short_lines_wrapper(base)
+    return True
+
+
+def short_lines_wrapper(base: type) -> type:
+    """A subclass of TextWrapper `base` whose wrap takes a short printable line as it is."""
+
+    class ShortLinesAsTheyAre(base):
+        short_lines_as_they_are = True
+
+        def wrap(self, text):
+            if len(text) <= self.width and text.isprintable() and _plain_options(self):
+                line = text.rstrip(" ")
+                lines = [line] if line else []
+                WRAP_STATS["short"] += 1
+                if VERIFY and lines != base.wrap(self, text):
+                    WRAP_STATS["mismatches"] += 1
+                return lines
+            WRAP_STATS["wrapped"] += 1
+            return base.wrap(self, text)
+
+    return ShortLinesAsTheyAre
+
+
+def class_check_from_linecache() -> bool:
+    """Replace Taichi's check of whether a kernel is defined in a class body (once) by one that reads the
+    defining frame's line from linecache; False where the front end's layout is not the one expected."""
+    try:
+        from taichi.lang import kernel_impl
+    except ImportError:
+        return False
+    original = getattr(kernel_impl, "_inside_class", None)
+    patterns = getattr(kernel_impl, "_KERNEL_CLASS_STACKFRAME_STMT_RES", None)
+    if original is None or patterns is None:
+        return False
+    if getattr(original, "memoized", False):
+        return True
+
+    def inside_class(level_of_class_stackframe):
+        """Whether the statement at frame `level_of_class_stackframe` (counted from this call, as Taichi's
+        own) is a class or a `data_oriented` decorator: the line `inspect.getframeinfo` gives as its
+        context, from the same lines (`linecache`, with the frame's globals for a module's loader)."""
+        try:
+            frame = sys._getframe(level_of_class_stackframe)
+            lines = linecache.getlines(frame.f_code.co_filename, frame.f_globals)
+            if lines:
+                line = lines[max(0, min(frame.f_lineno - 1, len(lines) - 1))].strip()
+                found = any(p.match(line) for p in patterns)
+            else:
+                found = False
+        except Exception:  # as Taichi's: no frame or no source, not in a class
+            found = False
+        CLASS_STATS["checks"] += 1
+        if VERIFY and found != original(level_of_class_stackframe + 1):
+            CLASS_STATS["mismatches"] += 1
+        return found
+
+    inside_class.memoized, inside_class.original = True, original
+    kernel_impl._inside_class = inside_class
+    return True
