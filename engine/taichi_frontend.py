@@ -167,32 +167,30 @@ def class_check_from_linecache() -> bool:
         from taichi.lang import kernel_impl
     except ImportError:
         return False
-    original = getattr(kernel_impl, "_inside_class", None)
     patterns = getattr(kernel_impl, "_KERNEL_CLASS_STACKFRAME_STMT_RES", None)
-    if original is None or patterns is None:
+    if patterns is None:
         return False
-    if getattr(original, "memoized", False):
-        return True
 
-    def inside_class(level_of_class_stackframe):
-        """Whether the statement at frame `level_of_class_stackframe` (counted from this call, as Taichi's
-        own) is a class or a `data_oriented` decorator: the line `inspect.getframeinfo` gives as its
-        context, from the same lines (`linecache`, with the frame's globals for a module's loader)."""
-        try:
-            frame = sys._getframe(level_of_class_stackframe)
-            lines = linecache.getlines(frame.f_code.co_filename, frame.f_globals)
-            if lines:
-                line = lines[max(0, min(frame.f_lineno - 1, len(lines) - 1))].strip()
-                found = any(p.match(line) for p in patterns)
-            else:
+    def from_linecache(original):
+        def inside_class(level_of_class_stackframe):
+            """Whether the statement at frame `level_of_class_stackframe` (counted from this call, as
+            Taichi's own) is a class or a `data_oriented` decorator: the line `inspect.getframeinfo` gives as
+            its context, from the same lines (`linecache`, with the frame's globals for a module's loader)."""
+            try:
+                frame = sys._getframe(level_of_class_stackframe)
+                lines = linecache.getlines(frame.f_code.co_filename, frame.f_globals)
+                if lines:
+                    line = lines[max(0, min(frame.f_lineno - 1, len(lines) - 1))].strip()
+                    found = any(p.match(line) for p in patterns)
+                else:
+                    found = False
+            except Exception:  # as Taichi's: no frame or no source, not in a class
                 found = False
-        except Exception:  # as Taichi's: no frame or no source, not in a class
-            found = False
-        CLASS_STATS["checks"] += 1
-        if VERIFY and found != original(level_of_class_stackframe + 1):
-            CLASS_STATS["mismatches"] += 1
-        return found
+            CLASS_STATS["checks"] += 1
+            if VERIFY and found != original(level_of_class_stackframe + 1):
+                CLASS_STATS["mismatches"] += 1
+            return found
 
-    inside_class.memoized, inside_class.original = True, original
-    kernel_impl._inside_class = inside_class
-    return True
+        return inside_class
+
+    return _install(kernel_impl, "_inside_class", from_linecache)
