@@ -34,24 +34,6 @@ def unpack_diagnostics(bufs: np.ndarray, dim: int, n_objects: int, n_compiled: i
     return [dict(zip(names, values, strict=True)) for values in zip(*columns, strict=True)]  # a dict per row
 
 
-def world_slots(s, w: int, capacity: int) -> slice:
-    """The first `capacity` pool slots of world w."""
-    return slice(w * s.stride, w * s.stride + capacity)
-
-
-def _by_particle(s, w: int, n: int):
-    """A function putting world w's pool-slot arrays in particle order (row i: particle i): the binning
-    moves particles between its first `n` slots; the slots past them are the unborn particles in order."""
-    pid = s.pid.to_numpy()[world_slots(s, w, n)]
-
-    def order(a: np.ndarray) -> np.ndarray:
-        out = a.copy()
-        out[pid] = a[:n]
-        return out
-
-    return order
-
-
 class ParticleGather:
     """Per-field kernels that copy one world's active particles into a host array in particle order
     (row pid[p] <- slot p), compiled at a field's first read and launched through engine.launch: a snapshot
@@ -86,6 +68,30 @@ class ParticleGather:
             self._kernels[name] = (fast(gather), np.zeros((s.stride, *shape), np.float64))
         return self._kernels[name]
 
+    def static(self, w: int, n: int, capacity: int) -> np.ndarray:
+        """The STATIC fields of world w's first `capacity` rows as columns (f64), in particle order: slot q's
+        values in row pid[q] for the `n` active particles, in row q past them."""
+        if "static" not in self._kernels:
+            s = self.s
+            pid, sel, serial = s.pid, s.sel, s.serial
+            fields = [getattr(s, name) for name in STATIC]
+
+            @ti.kernel
+            def gather_static(w: ti.i32, n: ti.i32, capacity: ti.i32, out: ti.types.ndarray()):
+                ti.loop_config(serialize=serial)
+                for q in range(capacity):
+                    p = sel.start(w) + q
+                    i = q
+                    if q < n:
+                        i = pid[p]
+                    for c in ti.static(range(len(fields))):
+                        out[i, c] = ti.cast(fields[c][p], ti.f64)
+
+            self._kernels["static"] = (fast(gather_static), np.zeros((s.stride, len(STATIC)), np.float64))
+        gather, buf = self._kernels["static"]
+        gather(w, n, capacity, buf)
+        return buf[:capacity].copy()
+
     def read(self, name: str, f, w: int, n: int, capacity: int) -> np.ndarray:
         """Field f of world w over `capacity` rows in particle order, NaN past the `n` active particles."""
         gather, buf = self._kernel(name, f)
@@ -113,13 +119,17 @@ def particle_arrays(s, w: int, names: Sequence[str], n: int, capacity: int) -> d
     return out
 
 
+STATIC = ("kind", "obj", "mass", "vol", "birth")  # static_particle_data's columns, as the solver names them
+
+
 def static_particle_data(s, w: int, n: int, capacity: int) -> dict[str, np.ndarray]:
     """World w's per-particle material kind, object id, mass (kg), volume and birth time (s; NaN if
-    unborn)."""
-    order, rows = _by_particle(s, w, n), world_slots(s, w, capacity)
-    birth = order(s.birth.to_numpy()[rows].astype(np.float64))
+    unborn), in particle order (the unborn particles past the `n` active ones as their slots hold them).
+    One kernel for the five fields (`ParticleGather.static`): Taichi's to_numpy compiles a kernel of its
+    own for every field it reads, 0.23 s of a point's compiling with an empty kernel cache."""
+    a = s.gather.static(w, n, capacity)
+    birth, mass = a[:, 4].copy(), a[:, 2].copy()
     birth[n:] = np.nan
-    mass = order(s.mass.to_numpy()[rows].astype(np.float64))
     mass[n:] = np.nan
-    return {"kind": order(s.kind.to_numpy()[rows]), "object": order(s.obj.to_numpy()[rows]),
-            "mass": mass, "volume": order(s.vol.to_numpy()[rows].astype(np.float64)), "birth": birth}
+    return {"kind": a[:, 0].astype(np.int32), "object": a[:, 1].astype(np.int32), "mass": mass,
+            "volume": a[:, 3].copy(), "birth": birth}

@@ -137,8 +137,8 @@ class Solver:
         self.many(io, self._one_clock)
 
     def _build_state_kernels(self, mat) -> None:
-        """load (a scene's particles into a world), configure (a world's settings), reset (a world's fields to
-        zero) and particle_stress."""
+        """upload (a world's fields to zero, its settings, a scene's particles into it: one kernel) and
+        particle_stress."""
         st, stride = self.st, self.stride
         dim = st.dim
         x, v, C, F, J, pw = self.x, self.v, self.C, self.F, self.J, self.plastic_work
@@ -155,10 +155,10 @@ class Solver:
                                                           self.flip_ratio, self.obj_param)
         n_params = obj_param.n
 
-        @ti.kernel
-        def load(w: ti.i32, xs: ti.types.ndarray(), vs: ti.types.ndarray(), ms: ti.types.ndarray(),
-                 vols: ti.types.ndarray(), objs: ti.types.ndarray(), kinds_: ti.types.ndarray(),
-                 js: ti.types.ndarray(), n: ti.i32):
+        @ti.func
+        def load(w, xs: ti.template(), vs: ti.template(), ms: ti.template(), vols: ti.template(),
+                 objs: ti.template(), kinds_: ti.template(), js: ti.template(), n):
+            """The first n particles of world w from the host's arrays, each at rest in its reference state."""
             ti.loop_config(serialize=serial)
             for i in range(n):
                 p = sel.start(w) + i
@@ -183,8 +183,8 @@ class Solver:
             n_active[w] = n
             n_binned[w] = 0
 
-        @ti.kernel
-        def configure(w: ti.i32, params: ti.types.ndarray(), ints: ti.types.ndarray(), reals: ti.types.ndarray()):
+        @ti.func
+        def configure(w, params: ti.template(), ints: ti.template(), reals: ti.template()):
             """World w's settings: parameter rows; ints = grid_n (dim), n_obj, pad, wall types (2 dim);
             reals = wall friction (2 dim), gravity, origin, upper (dim each), dx, flip ratio."""
             ti.loop_config(serialize=serial)
@@ -210,8 +210,8 @@ class Solver:
         grids = [f for f in (self.grid_p, self.grid_m, self.grid_v, self.grid_v0) if f is not None]
         per_world_blocks = fp.blocks_per_world
 
-        @ti.kernel
-        def reset(w: ti.i32):
+        @ti.func
+        def reset(w):
             """World w's fields back to zero, as in a fresh process: a cached solver carries nothing from the
             scene it ran before into the next one."""
             for f in ti.static(pool):
@@ -247,4 +247,15 @@ class Solver:
                 p = sel.start(w) + i
                 stress_out[p] = mat.von_mises(p)
 
-        self.load, self.reset, self.particle_stress, self.configure = load, reset, particle_stress, configure
+        @ti.kernel
+        def upload(w: ti.i32, params: ti.types.ndarray(), ints: ti.types.ndarray(), reals: ti.types.ndarray(),
+                   xs: ti.types.ndarray(), vs: ti.types.ndarray(), ms: ti.types.ndarray(),
+                   vols: ti.types.ndarray(), objs: ti.types.ndarray(), kinds_: ti.types.ndarray(),
+                   js: ti.types.ndarray(), n: ti.i32):
+            """World w reset, configured and loaded (engine.upload): one kernel, where three cost two more of
+            Taichi's fixed compile cost (about 0.06 s a kernel) with an empty kernel cache."""
+            reset(w)
+            configure(w, params, ints, reals)
+            load(w, xs, vs, ms, vols, objs, kinds_, js, n)
+
+        self.upload, self.particle_stress = upload, particle_stress

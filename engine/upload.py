@@ -41,13 +41,11 @@ def upload(sim) -> tuple[np.ndarray, int]:
         row = e.material.row()
         params[len(sim.objects) + k, :len(row)] = row
     w = sim.world
-    s.reset(w)
     codes, mus = sim.walls.table(dim)
     ints = np.array([*sim.grid_shape, sim.n_objects, dom.padding, *codes], np.int32)
     reals = np.array([*mus, *sim.gravity, *([-dom.padding * dom.dx] * dim), *dom.size, dom.dx,
                       sim.numerics.flip_ratio], fdt)
-    s.configure(w, params.astype(fdt), ints, reals)
-    s.load(w, xs, vs, ms, vols, objs, kinds, js, n0)
+    s.upload(w, params.astype(fdt), ints, reals, xs, vs, ms, vols, objs, kinds, js, n0)
     load_F(sim, fdt)
     s.scatter.reorder_min[None] = REORDER_MIN  # a cached solver starts from the default (a test may raise it)
     v2 = max([float(np.max(np.sum(o.velocities**2, axis=1))) for o in sim.objects]

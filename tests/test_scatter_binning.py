@@ -105,6 +105,34 @@ def test_emitted_particles_are_binned_once_rebinned():
     assert np.all(np.diff(sim.static_particle_data()["birth"][:sim.n_active]) >= 0)  # particles in birth order
 
 
+def test_static_particle_data_is_each_slots_fields_in_particle_order():
+    """The one-kernel read of kind, object, mass, volume and birth time (engine.readout) against the fields
+    read slot by slot: row pid[q] holds slot q's values for the active particles (moved by the binning),
+    row q past them (the unborn particles, mass and birth NaN)."""
+    jet = Emitter(name="jet", material=Water(), position=(0.5, 0.8), direction=(0.0, -1.0), width=0.1,
+                  speed=2.0, rate=4000.0, particle_volume=(1.0 / 96) ** 2, stop=0.1)
+    jelly = block((0.4, 0.55), (0.2, 0.1), (8, 4), Elastic(E=1e4), "jelly")  # above the pool: slab order
+    pool = block((0.4, 0.1), (0.2, 0.1), (8, 4), Water(), "pool")  # (along y) puts the pool's particles first
+    sim = Simulation(Domain(dim=2, size=(1.0, 1.0), n_grid=48), [jelly, pool], emitters=[jet])
+    sim.solver.scatter.reorder_min[None] = 0  # every particle moved into slab order
+    sim.advance(0.03)
+    sim._rebin()  # the emitted particles too
+    s, n, cap = sim.solver, sim.n_active, sim.capacity
+    assert jelly.n + pool.n < n < cap  # objects, emitted particles and unborn ones
+    pid = s.pid.to_numpy()[:n]
+    obj = s.obj.to_numpy()[:n]
+    assert np.any(obj[pid] != obj)  # particles moved between slots of other objects
+    got = sim.static_particle_data()
+    for key, name in (("kind", "kind"), ("object", "obj"), ("mass", "mass"), ("volume", "vol"), ("birth", "birth")):
+        slots = getattr(s, name).to_numpy()[:cap].astype(got[key].dtype)
+        want = slots.copy()
+        want[pid] = slots[:n]
+        if key in ("mass", "birth"):
+            want[n:] = np.nan
+        assert got[key].shape == (cap,) and np.array_equal(got[key], want, equal_nan=True), key
+    assert set(got["object"][:n].tolist()) == {0, 1, 2} and np.all(got["birth"][:jelly.n + pool.n] == 0.0)
+
+
 def test_scratch_rounds_move_each_field_once_with_no_scratch_twice_in_a_round():
     """The re-binning moves fields in rounds, one gather loop each: two fields sharing a scratch in one round
     would overwrite each other's gathered values."""
