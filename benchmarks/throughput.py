@@ -21,7 +21,9 @@ repeats ((max - min) / median: on a shared virtual machine it can pass 20 % at 2
 then means little); CPU time over wall time of the timed substeps (how many cores were really busy); and
 `steal`, the share of all CPUs' time the hypervisor gave to others during the engine's timed substeps
 (median; /proc/stat's steal count, where the guest has one): a host that takes the vCPUs shows here, a
-host that slows them (shared caches, memory, clock) does not.
+host that slows them (shared caches, memory, clock) does not. A run (either side) whose window had more
+than --max-steal of the CPUs' time stolen (default 5 %) is run again, up to twice, and the row says how
+many were: the host, not the code, made it slow (once 23 % on the 3D row at 2 threads, cpu/wall 1.49).
 `startup` is the engine's seconds from process start to the end of its first substep (compilation or
 cache load included). The load average is printed before and after: on a loaded machine the thread
 scaling cannot show; so is how the idle CPUs wait (cpuidle: a virtual machine that halts an idle vCPU at
@@ -215,6 +217,20 @@ def use_checkout(tree: str) -> None:
     sys.path.insert(0, str(Path(tree).resolve()))
 
 
+STEAL_RETRIES = 2  # runs again, at most, of one whose window the host took more than --max-steal of
+
+
+def measure_unstolen(kind: str, row: str, threads: int, substeps: int, max_steal: float,
+                     tree: str | None = None) -> dict:
+    """`measure`, run again (up to STEAL_RETRIES times) while the host stole more than `max_steal` of the
+    CPUs' time in its window; the last run, with `retries` (how many were run again) added."""
+    for k in range(STEAL_RETRIES + 1):
+        out = measure(kind, row, threads, substeps, tree=tree)
+        if (out.get("steal") or 0.0) <= max_steal:
+            break
+    return dict(out, retries=k)
+
+
 def measure(kind: str, row: str, threads: int, substeps: int, tree: str | None = None) -> dict:
     tree = str(Path(tree or Path(__file__).resolve().parents[1]).resolve())  # default: this checkout
     cmd = [sys.executable, __file__, "--worker", kind, "--row", row, "--threads", str(threads),
@@ -258,6 +274,9 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=3, help="runs per row, thread count and side (median)")
     ap.add_argument("--substeps", type=int, default=400, help="timed substeps (divided by quality^2)")
     ap.add_argument("--engine-only", action="store_true", help="skip Taichi's examples")
+    ap.add_argument("--max-steal", type=float, default=0.05, metavar="SHARE",
+                    help="run a measurement again (up to twice) when the host stole more than this share of the "
+                         "CPUs' time in its window (default 0.05)")
     ap.add_argument("--baseline", metavar="CHECKOUT", help="also time the engine of another checkout "
                     "(e.g. a git worktree of main), alternating, and report new / baseline")
     ap.add_argument("--worker", choices=["reference", "engine"], help=argparse.SUPPRESS)
@@ -291,10 +310,10 @@ def main(argv=None) -> int:
             for threads in args.threads:  # hit every side and every thread count alike
                 ref, ours, base = runs[threads]
                 if with_ref:
-                    ref.append(measure("reference", row, threads, steps))
-                ours.append(measure("engine", row, threads, steps))
+                    ref.append(measure_unstolen("reference", row, threads, steps, args.max_steal))
+                ours.append(measure_unstolen("engine", row, threads, steps, args.max_steal))
                 if args.baseline:
-                    base.append(measure("engine", row, threads, steps, tree=args.baseline))
+                    base.append(measure_unstolen("engine", row, threads, steps, args.max_steal, tree=args.baseline))
         for threads in args.threads:
             ref, ours, base = runs[threads]
             r_ref, r_ours, r_base = median(ref, "rate"), median(ours, "rate"), median(base, "rate")
@@ -312,7 +331,8 @@ def main(argv=None) -> int:
                    "engine_steal": median([r for r in ours if "steal" in r], "steal"),
                    "startup_s": median(ours, "startup"), "baseline_rate": r_base,
                    "new_over_baseline": r_ours / r_base if r_base else None,
-                   "engine_schedules": [r.get("schedule") for r in ours]}
+                   "engine_schedules": [r.get("schedule") for r in ours],
+                   "retried_for_steal": sum(r.get("retries", 0) for r in (*ref, *ours, *base))}
             results.append(res)
             line = (f"{row:<9} {threads:>7} {ours[0]['n']:>9} {fmt(r_ref):>10} {fmt(r_ours):>10} "
                     f"{fmt(res['ratio'], '.2f'):>6} {fmt(speedup, '.2f'):>7} {fmt(cores, '.2f'):>7} "
@@ -325,6 +345,8 @@ def main(argv=None) -> int:
             unpinned = res["engine_schedules"].count("pool")
             if unpinned:  # the pool's threads could not be told apart at start-up: the pool's own schedule
                 line += f"   ({unpinned} of {len(ours)} runs unpinned: the pool's schedule)"
+            if res["retried_for_steal"]:
+                line += f"   ({res['retried_for_steal']} runs again: host steal over {100 * args.max_steal:.0f} %)"
             print(line, flush=True)
     load_after = os.getloadavg()
     print(f"load average after: {load_after[0]:.2f} {load_after[1]:.2f} {load_after[2]:.2f}")
