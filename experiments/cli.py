@@ -43,5 +43,13 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
+def entry() -> None:
+    """The `sweep` console script: `main`, then out without Python's teardown of the modules a sweep loads,
+    0.6-0.7 s after every command (experiments.quick_exit). An exception main lets through exits as usual."""
+    from .quick_exit import leave
+
+    leave(main())
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -25,7 +25,6 @@ its run ended (then a line `{"dir": ..., "ended": status}`), the output going to
 
 from __future__ import annotations
 
-import atexit
 import fcntl
 import json
 import os
@@ -390,24 +389,7 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def leave(code: int) -> None:
-    """Exit without Python's teardown of its modules and objects, which takes a worker with xarray, dask and
-    Taichi loaded about 0.2 s (the sweep waits for its workers at its end; `--isolation process` for every
-    point): Taichi's program is finalized first (writing its offline cache's index), then the atexit handlers
-    run and the output is flushed, as at a normal exit. The worker holds no open file by then: each point's
-    files are closed when it ends."""
-    if "taichi" in sys.modules:
-        import taichi as ti
-
-        ti.reset()
-    atexit._run_exitfuncs()
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            stream.flush()
-        except (OSError, ValueError):
-            pass
-    os._exit(code)
-
-
 if __name__ == "__main__":
+    from .quick_exit import leave  # without Python's teardown (0.2-0.7 s a worker; experiments.quick_exit)
+
     leave(main())
