@@ -104,7 +104,9 @@ def contact_sheet(path: Path, images: list[np.ndarray], labels: list[str], title
     """Key frames side by side (wrapping after `columns`), each labelled, on the dark background; each panel
     `panel_width` inches (at `dpi`) wide. Matplotlib draws the title and the labels; the frames are pasted
     into that picture (a frame narrower than its panel as it is, a wider one scaled down), which is then
-    written by PIL: 68 frames in 0.7-1.0 s, where an axes per frame took 1.9 s."""
+    written by PIL: 68 frames in 0.7-1.0 s, where an axes per frame took 1.9 s. The picture stays in PIL
+    from Agg's buffer to the file (RGBA to RGB, pastes, PNG): the main job's sheet (1440 x 9095) 0.89-0.94 s
+    against 1.17-1.22 s through NumPy copies of the whole picture, the same pixels."""
     from PIL import Image
 
     n = len(images)
@@ -129,12 +131,18 @@ def contact_sheet(path: Path, images: list[np.ndarray], labels: list[str], title
         fig.text((c + 0.5) * cell / width, 1 - (y0 + ih + 0.02 * dpi) / height, label, color=TEXT, ha="center",
                  va="top", fontsize=10, family="monospace")
     fig.canvas.draw()
-    drawn = np.asarray(fig.canvas.buffer_rgba())[..., :3]
-    sheet = np.empty((height, width, 3), np.uint8)  # as planned, should Agg round the figure's size
-    sheet[:] = drawn[0, 0]
-    sheet[:drawn.shape[0], :drawn.shape[1]] = drawn[:height, :width]
+    buf = fig.canvas.buffer_rgba()
+    drawn_h, drawn_w = buf.shape[:2]
+    drawn = Image.frombuffer("RGBA", (drawn_w, drawn_h), buf, "raw", "RGBA", 0, 1).convert("RGB")
+    sheet = drawn
+    if (drawn_w, drawn_h) != (width, height):  # as planned, should Agg round the figure's size
+        sheet = Image.new("RGB", (width, height), tuple(int(v) for v in np.asarray(buf)[0, 0, :3]))
+        sheet.paste(drawn.crop((0, 0, min(drawn_w, width), min(drawn_h, height))), (0, 0))
     for img, (y0, x0) in zip(images, corners, strict=True):
+        tile = Image.fromarray(np.ascontiguousarray(img[..., :3]))
         if img.shape[:2] != (ih, iw):
-            img = np.asarray(Image.fromarray(img).resize((iw, ih), Image.BILINEAR))
-        sheet[y0:y0 + ih, x0:x0 + iw] = img[..., :3]
-    return write_png(path, sheet)
+            tile = tile.resize((iw, ih), Image.BILINEAR)
+        sheet.paste(tile, (x0, y0))
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    sheet.save(path, compress_level=PNG_COMPRESS_LEVEL)
+    return Path(path)
