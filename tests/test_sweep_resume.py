@@ -18,7 +18,9 @@ from experiments.points import read_done
 
 def test_kill_9_then_resume(tmp_path):
     scene = copy.deepcopy(SCENE)
-    scene["time"].update({"duration": 0.6, "fixed_dt": 1.0e-3})  # long enough to be caught mid-run
+    # each point long enough to be caught mid-run: 60,000 substeps, about 0.5 s of stepping (at the 600 of a
+    # dt of 1e-3 the second point lived 27 ms, and a poll every 20 ms could find its run already complete)
+    scene["time"].update({"duration": 0.6, "fixed_dt": 1.0e-5})
     e = copy.deepcopy(EXPERIMENT)
     e["sweep"] = [{"alias": "E", "path": "objects.block.material.E", "values": [1.0e4, 2.0e4]}]
     f = write(tmp_path, e, scene)
