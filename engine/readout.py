@@ -127,9 +127,8 @@ def static_particle_data(s, w: int, n: int, capacity: int) -> dict[str, np.ndarr
     unborn), in particle order (the unborn particles past the `n` active ones as their slots hold them).
     One kernel for the five fields (`ParticleGather.static`): Taichi's to_numpy compiles a kernel of its
     own for every field it reads, 0.23 s of a point's compiling with an empty kernel cache."""
-    a = s.gather.static(w, n, capacity)
-    birth, mass = a[:, 4].copy(), a[:, 2].copy()
-    birth[n:] = np.nan
-    mass[n:] = np.nan
-    return {"kind": a[:, 0].astype(np.int32), "object": a[:, 1].astype(np.int32), "mass": mass,
-            "volume": a[:, 3].copy(), "birth": birth}
+    col = dict(zip(STATIC, s.gather.static(w, n, capacity).T, strict=True))  # views of one array of its own
+    col["birth"][n:] = np.nan
+    col["mass"][n:] = np.nan
+    return {"kind": col["kind"].astype(np.int32), "object": col["obj"].astype(np.int32), "mass": col["mass"],
+            "volume": col["vol"], "birth": col["birth"]}
