@@ -15,12 +15,15 @@ block-drop scene in this process. Reported per sweep:
 - ratio: process wall / warm wall; batch ratio: warm wall / batch wall (> 1: the batches are faster)
 
 Per-frame cost: the block-drop scene at a fixed dt of 5e-5 s for 0.1 s (2,000 substeps either way) at
-20,000 (a frame after every substep) and at 10 frames per second; (wall at 20,000 fps - wall at 10 fps) /
-(frames difference), for the engine
-alone (`Simulation.frames`) and through `run_scene` (run.nc written, snapshots every 40 frames), in process
-CPU time (robust on a shared machine; one Taichi thread) and in wall time. Five alternating pairs; the
-smallest time of each side is taken (the minimum is what the machine can do; load only adds). The last line
-printed is one JSON object.
+20,000 (a frame after every substep) and at 10 frames per second, for the engine alone (`Simulation.frames`)
+and through `run_scene` (run.nc written, snapshots every 40 frames), one Taichi thread. Each run's time
+outside stepping is its time less its own stepping time (the sum of the frames' `stats.wall`, what a
+point's `step_time` adds up), in wall and in process CPU time; the per-frame cost is (outside at 20,000 fps
+- outside at 10 fps) / (frames difference), so the constant costs of a run (build, file layout) cancel.
+Subtracting each run's stepping first matters on a noisy host: the 2,000 substeps' own spread (0.9-1.1 s
+from run to run, 0.1 ms a frame at 2,000 frames) swamped the difference of the two runs' totals, which
+this benchmark took before (0.11-0.24 ms a frame in three runs minutes apart). Five alternating pairs; the
+median of the pairs' differences is reported, with their range. The last line printed is one JSON object.
 
     python benchmarks/sweep_overhead.py                 # quick profile, 1 repeat
     python benchmarks/sweep_overhead.py --full --repeats 2
@@ -139,28 +142,35 @@ def frame_cost(repeats: int = 5) -> dict:
         return load_scene(str(SCENE), sets={"time.fixed_dt": 5e-5, "time.duration": 0.1, "time.fps": fps})
 
     def engine(fps):
+        """(outside stepping: CPU s, wall s), frames"""
         sim = spec(fps).build(threads=1)
-        c0, t0, n = time.process_time(), time.perf_counter(), 0
-        for _ in sim.frames(duration=0.1, fps=fps, sync_every=40):
+        c0, t0, n, stepping = time.process_time(), time.perf_counter(), 0, 0.0
+        for frame in sim.frames(duration=0.1, fps=fps, sync_every=40):
             n += 1
-        return time.process_time() - c0, time.perf_counter() - t0, n
+            stepping += frame.stats.wall
+        return time.process_time() - c0 - stepping, time.perf_counter() - t0 - stepping, n
 
     def scene(fps):
+        stepping = [0.0]
+
+        def add(frame):
+            stepping[0] += frame.stats.wall
+
         c0, t0 = time.process_time(), time.perf_counter()
-        o = run_scene(spec(fps), tmp / str(fps), threads=1, record={"fields": ["position", "velocity"], "every": 40})
-        return time.process_time() - c0, time.perf_counter() - t0, o.frames
+        o = run_scene(spec(fps), tmp / str(fps), threads=1, record={"fields": ["position", "velocity"], "every": 40},
+                      progress=add)
+        return time.process_time() - c0 - stepping[0], time.perf_counter() - t0 - stepping[0], o.frames
 
     engine(10), scene(10)  # compile
     out = {"particles": int(spec(10).build(threads=1).n_active)}
     for name, fn in (("engine", engine), ("run_scene", scene)):
         # alternating (few frames, many frames). A frame after every substep, not 4,000 fps (a frame every
-        # 5 substeps): the substeps' own spread from run to run (~1 % of the 0.9 s either run steps for, some
-        # 20 us a frame at 400 frames) falls on 2,000 frames instead
+        # 5 substeps), so that a frame's own cost is measured over 2,000 frames
         runs = [(fn(10), fn(HIGH_FPS)) for _ in range(repeats)]
-        n = runs[0][1][2] - runs[0][0][2]
         for unit, k in (("cpu", 0), ("wall", 1)):
-            lo, hi = min(r[0][k] for r in runs), min(r[1][k] for r in runs)
-            out[f"{name}_{unit}_ms"] = 1e3 * (hi - lo) / n
+            per = sorted(1e3 * (hi[k] - lo[k]) / (hi[2] - lo[2]) for lo, hi in runs)
+            out[f"{name}_{unit}_ms"] = statistics.median(per)
+            out[f"{name}_{unit}_ms_range"] = [per[0], per[-1]]
     shutil.rmtree(tmp, ignore_errors=True)
     return out
 
@@ -211,9 +221,11 @@ def main() -> int:
     if not args.no_frames:
         results["frames"] = frame_cost()
         f = results["frames"]
-        print(f"per-frame cost outside the substeps ({f['particles']} particles), CPU (wall) ms: engine "
-              f"{f['engine_cpu_ms']:.3f} ({f['engine_wall_ms']:.3f}), through run_scene {f['run_scene_cpu_ms']:.3f} "
-              f"({f['run_scene_wall_ms']:.3f})", flush=True)
+        print(f"per-frame cost outside the substeps ({f['particles']} particles), CPU (wall) ms, median "
+              f"[range] of the pairs: engine {f['engine_cpu_ms']:.3f} ({f['engine_wall_ms']:.3f}) "
+              f"[{f['engine_wall_ms_range'][0]:.3f}-{f['engine_wall_ms_range'][1]:.3f}], through run_scene "
+              f"{f['run_scene_cpu_ms']:.3f} ({f['run_scene_wall_ms']:.3f}) "
+              f"[{f['run_scene_wall_ms_range'][0]:.3f}-{f['run_scene_wall_ms_range'][1]:.3f}]", flush=True)
     shutil.rmtree(work, ignore_errors=True)
     print(json.dumps(results))
     return 0
