@@ -214,25 +214,28 @@ class Solver:
         def reset(w):
             """World w's fields back to zero, as in a fresh process: a cached solver carries nothing from the
             scene it ran before into the next one."""
-            for f in ti.static(pool):
-                ti.loop_config(serialize=serial)
-                for i in range(stride):
-                    f[sel.start(w) + i] = ti.zero(f[sel.start(w) + i])
-            for f in ti.static(grids):
-                ti.loop_config(serialize=serial)
-                for I in ti.grouped(ti.ndrange(*self.sz.grid)):
+            # one loop per kind of field, not per field: each loop is a task of its own to compile (some 25
+            # loops were 0.26 s of an empty-cache start)
+            ti.loop_config(serialize=serial)
+            for i in range(stride):
+                p = sel.start(w) + i
+                for f in ti.static(pool):
+                    f[p] = ti.zero(f[p])
+            ti.loop_config(serialize=serial)
+            for I in ti.grouped(ti.ndrange(*self.sz.grid)):
+                for f in ti.static(grids):
                     f[w, I] = ti.zero(f[w, I])
-            for f in ti.static((fp.part, fp.part_obj, fp.part_ck)):
-                ti.loop_config(serialize=serial)
-                for b in range(per_world_blocks):
+            ti.loop_config(serialize=serial)
+            for b in range(per_world_blocks):
+                for f in ti.static((fp.part, fp.part_obj, fp.part_ck)):
                     for I in ti.grouped(ti.ndrange(*f.shape[1:])):
                         f[w * per_world_blocks + b, I] = 0.0
-            ti.loop_config(serialize=serial)
-            for i in range(N_CHECK):
-                check[w, i] = 0.0
-            ti.loop_config(serialize=serial)
-            for i in range(n_slabs + 1):
-                slab_start[w, i] = 0
+            ti.loop_config(serialize=True)
+            for _ in range(1):
+                for i in range(N_CHECK):
+                    check[w, i] = 0.0
+                for i in range(n_slabs + 1):
+                    slab_start[w, i] = 0
             max_c[w] = 0.0
             max_v[w] = 0.0
             max_gradv[w] = 0.0
