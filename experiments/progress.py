@@ -41,6 +41,11 @@ def styled(status: str) -> str:
     return f"[{STYLE.get(status, 'white')}]{status}[/]"
 
 
+# The bar's redraws a second: rich's default 10 cost the sweep's process 0.7 s of CPU over the main job's 50 s
+# in a terminal, taken from the points' workers on a machine with a core per worker; its clock shows seconds.
+REFRESH_PER_SECOND = 2
+
+
 class SweepProgress:
     """Context manager around rich.Progress; `finished(job, done, status)` prints the point's line."""
 
@@ -49,7 +54,8 @@ class SweepProgress:
         self.key_metrics = key_metrics[:KEY_METRICS]
         self.progress = Progress(TextColumn("[bold]sweep"), BarColumn(), MofNCompleteColumn(),
                                  TextColumn("elapsed"), TimeElapsedColumn(), TextColumn("ETA"),
-                                 TimeRemainingColumn(), console=self.console, transient=False)
+                                 TimeRemainingColumn(), console=self.console, transient=False,
+                                 refresh_per_second=REFRESH_PER_SECOND)
         self.task = self.progress.add_task("points", total=total)
 
     def __enter__(self) -> SweepProgress:
