@@ -75,12 +75,7 @@ class WarmWorker:
     Dask task's thread may end before the worker should)."""
 
     def __init__(self, threads: int | None, log: Path | None, *, own_thread: bool = False, pin: bool = True):
-        self.threads = threads
-        self.job: Any = None
-        self.points = 0
-        self.group: Any = None
-        self.rss = 0
-        self._buf = b""
+        self._blank(threads)
         read_fd, write_fd = os.pipe()
         env = worker_env(threads, parent=os.getpid(), pin=pin)
         env["SWEEP_REPLY_FD"] = str(write_fd)
@@ -105,6 +100,24 @@ class WarmWorker:
         os.close(write_fd)
         self._fd = read_fd
         os.set_blocking(read_fd, False)
+
+    def _blank(self, threads: int | None) -> None:
+        self.threads = threads
+        self.job: Any = None
+        self.points = 0
+        self.group: Any = None
+        self.rss = 0
+        self._buf = b""
+
+    @classmethod
+    def adopt(cls, proc: Any, reply_fd: int) -> WarmWorker:
+        """The handle on a worker started otherwise (experiments.forked_workers): its process handle and
+        the fd its replies come on."""
+        self = cls.__new__(cls)
+        self._blank(None)
+        self.proc, self._fd = proc, reply_fd
+        os.set_blocking(reply_fd, False)
+        return self
 
     @property
     def returncode(self) -> int | None:
@@ -196,9 +209,16 @@ class WarmWorker:
 
 
 def prestart(n: int) -> list[WarmWorker]:
-    """`n` warm workers started ahead of their points, to import what every point needs while the sweep is
-    still being planned (about 1.2 s a worker, on cores the planning leaves idle). They are started for a
-    sweep of several points at once (pool threads not bound to cores, MPM_THREADS from this environment;
-    each point's config names its thread count), and write nothing until their first point (their output
-    goes to that point's log)."""
-    return [WarmWorker(None, None, pin=False) for _ in range(max(0, n))]
+    """`n` warm workers started ahead of their points, for a sweep of several points at once (pool threads
+    not bound to cores, MPM_THREADS from this environment; each point's config names its thread count). They
+    write nothing until their first point (their output goes to that point's log). Where this process may
+    fork (experiments.forked_workers), it imports what a worker needs and forks them with it loaded;
+    otherwise they start as fresh interpreters and import it while the sweep is still being planned."""
+    if n <= 0:
+        return []
+    from .forked_workers import can_fork, fork_workers
+
+    if can_fork():
+        env = worker_env(None, parent=os.getpid(), pin=False)
+        return [WarmWorker.adopt(proc, fd) for proc, fd in fork_workers(n, env)]
+    return [WarmWorker(None, None, pin=False) for _ in range(n)]

@@ -137,7 +137,7 @@ def _record_point(pdir: Path, cfg: dict, outcome: RunOutcome, stepping: float, k
         wall_time=outcome.wall_time, substeps=outcome.substeps, point=cfg.get("key"))
     _RUN["points"] += 1
     provenance["worker"] = {"pid": os.getpid(), "point_in_process": _RUN["points"], "step_time": stepping,
-                            "kernels_compiled": _compiled_kernels() - kernels_before}
+                            "kernels_compiled": _compiled_kernels() - kernels_before, "origin": ORIGIN}
     if batch is not None:
         provenance["worker"]["batch"] = batch
     write_json_atomic(pdir / points.PROVENANCE, provenance)
@@ -224,6 +224,7 @@ def _run_batch_locked(pdirs: list[Path], on_point: Callable[[Path, dict], None] 
 
 
 _RUN = {"points": 0}  # points this process has run
+ORIGIN = "interpreter"  # how this process began: "interpreter", or "forked" (experiments.forked_workers)
 
 
 def _compiled_kernels() -> int:
