@@ -1,5 +1,6 @@
 """The supervisor's side of a worker process: its environment, how it ended, and `WarmWorker`, the handle on
-one long-lived `python -m experiments.worker --serve` (see experiments.worker for the protocol).
+one long-lived `python -m experiments.worker --serve`, or one forked from this process with the same loop
+(experiments.forked_workers; see experiments.worker for the protocol).
 
     w = WarmWorker(threads=1, log=job.dir / "log.txt")
     w.send(job)                     # a point, or a batch (job.members: its points, one JSON line)
@@ -8,7 +9,7 @@ one long-lived `python -m experiments.worker --serve` (see experiments.worker fo
                                     # {"dirs", "statuses", "rss"} once all of them did)
     w.returncode                    # not None once the process is gone (then the held job failed)
 
-    spares = prestart(2)            # workers importing while the sweep is still being planned
+    spares = prestart(2)            # workers started (or forked) before the sweep is planned
 """
 
 from __future__ import annotations
