@@ -81,6 +81,13 @@ def test_forked_workers_run_the_points_with_the_results_of_started_ones(tmp_path
     assert not np.array_equal(a["position"], b["position"])  # the points differ: equality above means something
 
 
+def _log(pdir):
+    try:
+        return (pdir / "log.txt").read_text()
+    except OSError:
+        return ""
+
+
 def _children(proc):
     try:
         return [c for c in psutil.Process(proc.pid).children() if c.status() != psutil.STATUS_ZOMBIE]
@@ -109,7 +116,7 @@ def test_a_forked_worker_killed_mid_point_fails_only_that_point(tmp_path):
         workers |= {k.pid for k in kids}
         running = [d for d in pts.glob("*") if not read_done(d) and (d / "run.nc").exists()] if pts.exists() else []
         if running and len(kids) == 2:
-            held = [d for d in running if (d / "log.txt").exists() and "Starting on arch" in (d / "log.txt").read_text()]
+            held = [d for d in running if "Starting on arch" in _log(d)]
             if held:
                 victim = held[0]
                 kids[0].send_signal(signal.SIGKILL)  # one of the two forked workers, mid-point
