@@ -148,6 +148,11 @@ def _serve_child(cmd_r: int, reply_w: int, env: dict[str, str]) -> int:
     from .quick_exit import leave
 
     worker.ORIGIN = "forked"
+    try:  # its name in top and `ps -o comm` (its command line stays the sweep's)
+        with open("/proc/self/comm", "w") as fh:
+            fh.write("sweep-worker")
+    except OSError:
+        pass
     worker._die_with_parent()
     with os.fdopen(cmd_r, "r") as commands:
         leave(worker.serve(commands, reply_w))
