@@ -98,7 +98,8 @@ class ForkedProcess:
 
 def fork_workers(n: int, env: dict[str, str]) -> list[tuple[ForkedProcess, int]]:
     """Import what a warm worker needs, then fork `n` of them with environment `env`; each as (handle, the
-    fd its replies come on). Call only where `can_fork()`."""
+    fd its replies come on). Fewer where a fork fails (no memory, the process limit): the caller starts the
+    rest. Call only where `can_fork()`."""
     from .worker import _warm_up
 
     _warm_up()
@@ -111,7 +112,12 @@ def fork_workers(n: int, env: dict[str, str]) -> list[tuple[ForkedProcess, int]]
     for _ in range(n):
         cmd_r, cmd_w = os.pipe()
         reply_r, reply_w = os.pipe()
-        pid = os.fork()
+        try:
+            pid = os.fork()
+        except OSError:
+            for fd in (cmd_r, cmd_w, reply_r, reply_w):
+                os.close(fd)
+            break
         if pid == 0:  # the child: never returns into the parent's code
             code = 1
             try:

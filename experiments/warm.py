@@ -219,7 +219,8 @@ def prestart(n: int) -> list[WarmWorker]:
         return []
     from .forked_workers import can_fork, fork_workers
 
+    made = []
     if can_fork():
         env = worker_env(None, parent=os.getpid(), pin=False)
-        return [WarmWorker.adopt(proc, fd) for proc, fd in fork_workers(n, env)]
-    return [WarmWorker(None, None, pin=False) for _ in range(n)]
+        made = [WarmWorker.adopt(proc, fd) for proc, fd in fork_workers(n, env)]
+    return made + [WarmWorker(None, None, pin=False) for _ in range(n - len(made))]

@@ -169,3 +169,36 @@ def test_a_process_with_another_thread_does_not_fork(monkeypatch):
         r = subprocess.run([sys.executable, "-c", probe], env={**env(), "SWEEP_FORK_WORKERS": value},
                            capture_output=True, text=True, timeout=60)
         assert r.stdout.strip() == expected, r.stderr  # a fresh interpreter may, unless told not to
+
+
+def test_a_fork_that_fails_leaves_the_rest_to_fresh_interpreters(tmp_path):
+    """os.fork failing (no memory, the process limit) on the second worker: the first is forked, the second
+    starts as a fresh interpreter, and the sweep runs its points in both."""
+    probe = f"""
+import json, os, sys
+sys.argv = ["sweep"]
+real, calls = os.fork, []
+def fork():
+    calls.append(1)
+    if len(calls) == 2:
+        raise BlockingIOError(11, "Resource temporarily unavailable")
+    return real()
+os.fork = fork
+from experiments.warm import prestart
+spares = prestart(2)  # before anything imports numpy (its OpenBLAS thread: no fork then)
+kinds = sorted(type(w.proc).__name__ for w in spares)
+os.fork = real
+from experiments.config import load_plan
+from experiments.sweep import run_sweep
+code = run_sweep(load_plan({str(write(tmp_path, _experiment([1.0e3, 2.0e3, 3.0e3])))!r}), {str(tmp_path / "out")!r},
+                 jobs=2, threads=1, spares=spares, plot=False)
+print(json.dumps([kinds, code]))
+os._exit(0)
+"""
+    r = subprocess.run([sys.executable, "-c", probe], cwd=tmp_path, env=env(), capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    kinds, code = json.loads(r.stdout.strip().splitlines()[-1])
+    assert kinds == ["ForkedProcess", "Popen"] and code == 0
+    origins = sorted({_worker(d)["origin"] for d in _points(tmp_path / "out").values()})
+    assert origins == ["forked", "interpreter"]
