@@ -1,17 +1,19 @@
 """Warm workers forked from the `sweep` process once it has imported what they need.
 
-`sweep run` starts its first workers before it plans the sweep (experiments.warm.prestart). Started as
-fresh interpreters (`python -m experiments.worker --serve`), each imports the engine, Taichi, xarray,
+`sweep run` starts its first workers before it hands out the points (experiments.warm.prestart). Started
+as fresh interpreters (`python -m experiments.worker --serve`), each imports the engine, Taichi, xarray,
 h5py, pandas and the metrics itself, about 1.8 s of CPU a worker, on the same two cores as the planning's
 own imports. Forked from the command's process after it has imported them once, they begin with them
-loaded, and the command needs most of them anyway.
+loaded; the command needs most of them anyway, and its planning's imports are theirs too, so it plans
+first (bad input is reported before the workers' imports) and forks them after.
 
 A fork copies only the calling thread, with whatever locks the others held. So `can_fork` allows it only
 in a process with no thread but its main one, Python's or native (`/proc/self/task`), and no Taichi
-runtime; the imports then start native threads of their own (numpy's OpenBLAS, pyarrow's jemalloc and
-thread pool), which register fork handlers and are made again in the child, as for the metric figures'
-forked process (experiments.figures). Anywhere else, or with `SWEEP_FORK_WORKERS=0`, the workers start as
-fresh interpreters.
+runtime, asked before the imports. The imports then start native threads of their own (numpy's OpenBLAS,
+pyarrow's jemalloc and thread pool), which register fork handlers and are made again in the child, as for
+the metric figures' forked process (experiments.figures); Python threads and a Taichi runtime are looked
+for again at the fork. Anywhere else, or with `SWEEP_FORK_WORKERS=0`, the workers start as fresh
+interpreters.
 
 A forked worker is the sweep's own child, like a started one: `ForkedProcess` is its handle, with the
 part of `subprocess.Popen`'s interface the supervisor uses (poll, wait, kill, terminate, stdin), so a
@@ -35,15 +37,16 @@ import traceback
 FORK_ENV = "SWEEP_FORK_WORKERS"  # "0": start every worker as a fresh interpreter
 
 
-def can_fork() -> bool:
-    """Whether this process may fork warm workers: Linux, one thread (Python's and native), no Taichi runtime,
-    not turned off by $SWEEP_FORK_WORKERS=0."""
+def can_fork(native: bool = True) -> bool:
+    """Whether this process may fork warm workers: Linux, one thread (Python's, and with `native` also any
+    other: ask before the imports, which start the libraries' own), no Taichi runtime, not turned off by
+    $SWEEP_FORK_WORKERS=0."""
     if os.environ.get(FORK_ENV, "1") == "0" or not sys.platform.startswith("linux") or not hasattr(os, "fork"):
         return False
     if threading.active_count() != 1:
         return False
     try:
-        if len(os.listdir("/proc/self/task")) != 1:
+        if native and len(os.listdir("/proc/self/task")) != 1:
             return False
     except OSError:
         return False

@@ -209,18 +209,21 @@ class WarmWorker:
             pass
 
 
-def prestart(n: int) -> list[WarmWorker]:
+def prestart(n: int, fork: bool | None = None) -> list[WarmWorker]:
     """`n` warm workers started ahead of their points, for a sweep of several points at once (pool threads
     not bound to cores, MPM_THREADS from this environment; each point's config names its thread count). They
     write nothing until their first point (their output goes to that point's log). Where this process may
     fork (experiments.forked_workers), it imports what a worker needs and forks them with it loaded;
-    otherwise they start as fresh interpreters and import it while the sweep is still being planned."""
+    otherwise they start as fresh interpreters and import it while the sweep is still being planned.
+    `fork`: whether to fork (None: if this process may now); True once `can_fork()` said so before the
+    imports since (only Python threads and a Taichi runtime are looked for then)."""
     if n <= 0:
         return []
     from .forked_workers import can_fork, fork_workers
 
     made = []
-    if can_fork():
+    fork = can_fork() if fork is None else fork and can_fork(native=False)
+    if fork:
         env = worker_env(None, parent=os.getpid(), pin=False)
         made = [WarmWorker.adopt(proc, fd) for proc, fd in fork_workers(n, env)]
     return made + [WarmWorker(None, None, pin=False) for _ in range(n - len(made))]

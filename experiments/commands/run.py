@@ -54,26 +54,33 @@ def register(sub: argparse._SubParsersAction) -> None:
 def main(args: argparse.Namespace) -> int:
     started = time.monotonic()  # the time line's wall: planning, points and figures
     executor = args.executor or ("dask" if args.address else "local")
-    spares = _prestart(args, executor)
+    n = _prestarted(args, executor)
+    from ..forked_workers import can_fork
+    from ..warm import prestart  # not via executors: its imports would hold the workers back 0.4 s
+
+    fork = n > 0 and can_fork()  # asked before any import starts a thread
+    spares = [] if fork else prestart(n, fork=False)  # fresh interpreters: their imports overlap the planning
     try:
-        return _run(args, executor, started, spares)
+        return _run(args, executor, started, spares, n if fork else 0)
     finally:  # those the sweep did not take (bad input, nothing to run, fewer points than workers)
         for w in spares:
             w.kill()
 
 
-def _prestart(args: argparse.Namespace, executor: str) -> list:
-    """Warm workers started before the sweep is planned, so their imports overlap the planning: one per job
-    (--jobs, else one per core) for the local executor's warm workers running several points at once."""
-    from ..warm import cpu_count, prestart  # not via executors: its imports would hold the workers back 0.4 s
+def _prestarted(args: argparse.Namespace, executor: str) -> int:
+    """How many warm workers to start before the points are handed out: one per job (--jobs, else one per
+    core) for the local executor's warm workers running several points at once; else none."""
+    from ..warm import cpu_count
 
     jobs = args.jobs if args.jobs is not None else cpu_count()
     if executor != "local" or args.isolation != "warm" or jobs < 2 or cpu_count() < 2:
-        return []
-    return prestart(jobs)
+        return 0
+    return jobs
 
 
-def _run(args: argparse.Namespace, executor: str, started: float, spares: list) -> int:
+def _run(args: argparse.Namespace, executor: str, started: float, spares: list, fork: int) -> int:
+    """The sweep; `fork`: workers to fork once the plan is made (bad input reported before their imports:
+    planning first costs nothing, its imports are theirs too)."""
     from ..config import load_plan
     from ..resources import check_output_dir
     from ..sweep import run_sweep
@@ -91,6 +98,10 @@ def _run(args: argparse.Namespace, executor: str, started: float, spares: list) 
     plan = load_plan(args.config, profile=args.profile, sets=parse_sets(args.sets), force=args.force)
     out = args.out or plan.default_out()
     check_output_dir(out, where="--out" if args.out else f"--out (default from name {plan.name!r})")
+    if fork:
+        from ..warm import prestart
+
+        spares.extend(prestart(fork, fork=True))
     return run_sweep(plan, out, jobs=args.jobs, executor=executor,
                      address=args.address, only=only, retry_failed=args.retry_failed, threads=args.threads,
                      isolation=args.isolation, timeout=args.timeout, max_points=args.max_points,
