@@ -103,9 +103,9 @@ def fork_workers(n: int, env: dict[str, str]) -> list[tuple[ForkedProcess, int]]
     """Import what a warm worker needs, then fork `n` of them with environment `env`; each as (handle, the
     fd its replies come on). Fewer where a fork fails (no memory, the process limit): the caller starts the
     rest. Call only where `can_fork()`."""
-    from .worker import _warm_up
+    from .worker import warm_up
 
-    _warm_up()
+    warm_up()
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()  # else what is buffered is written again by each child
@@ -162,7 +162,7 @@ def _serve_child(cmd_r: int, reply_w: int, env: dict[str, str]) -> int:
             fh.write("sweep-worker")
     except OSError:
         pass
-    worker._die_with_parent()
+    worker.die_with_parent()
     with os.fdopen(cmd_r, "r") as commands:
         leave(worker.serve(commands, reply_w))
     return 0

@@ -234,7 +234,7 @@ def _compiled_kernels() -> int:
     return runtime.compiled_kernel_count() if runtime.info() else 0
 
 
-def _die_with_parent() -> None:
+def die_with_parent() -> None:
     """With $SWEEP_PARENT_PID set (by the executors), get SIGKILL when the launching process dies, so a
     killed sweep leaves no orphan worker behind to race its resumed self (Linux only)."""
     parent = os.environ.get("SWEEP_PARENT_PID")
@@ -296,7 +296,7 @@ def output_to(path: Path):
         os.close(null)
 
 
-def _warm_up() -> None:
+def warm_up() -> None:
     """Import what every point needs before the first one arrives (the runtime starts with that point):
     the engine, the scene layer, every metric, and xarray with what its first Dataset loads (its chunk
     managers: dask and more, 0.3 s). About 0.6 s that a prestarted worker spends while the sweep is being
@@ -317,7 +317,7 @@ def serve(commands=None, reply_fd: int | None = None) -> int:
     commands = commands if commands is not None else sys.stdin
     reply_fd = int(os.environ["SWEEP_REPLY_FD"]) if reply_fd is None else reply_fd
     reply = os.fdopen(reply_fd, "w", buffering=1)
-    _warm_up()
+    warm_up()
     for line in iter(commands.readline, ""):
         if not line.strip():
             continue
@@ -371,7 +371,7 @@ def _serve_batch(pdirs: list[Path], reply) -> bool:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    _die_with_parent()
+    die_with_parent()
     if argv == ["--serve"]:
         return serve()
     if not argv or any(a.startswith("-") for a in argv):
