@@ -12,26 +12,43 @@ from .materials import AUX_STATES
 PARTICLE_ARRAYS = ("x", "v", "F", "C", "J", *AUX_STATES)
 
 
-def unpack_diagnostics(bufs: np.ndarray, dim: int, n_objects: int, n_compiled: int) -> list[dict]:
-    """One diagnostics dict per row of `bufs` (rows of engine.diagnostics' layout for `n_compiled`
-    object slots, of which the first `n_objects` are used)."""
+SCALARS = ("kinetic", "gravitational", "elastic", "plastic", "mass", "max_speed", "min_J", "max_J", "total")
+ARRAYS = ("momentum", "angular_momentum", "object_mass", "object_com", "object_velocity", "object_bbox_min",
+          "object_bbox_max")
+
+
+def diagnostics_columns(bufs: np.ndarray, dim: int, n_objects: int, n_compiled: int) -> dict[str, np.ndarray]:
+    """The diagnostics of every row of `bufs` (rows of engine.diagnostics' layout for `n_compiled` object
+    slots, of which the first `n_objects` are used) as columns, one array per name (rows first): what a
+    block of frames is pulled as, read by row (`diagnostics_row`) or by column (the run file's writer)."""
     d = bufs[:, :len(DI)]
     per = bufs[:, len(DI):].reshape(len(bufs), n_compiled, 1 + 4 * dim)[:, :n_objects]
     om = per[:, :, 0]
     safe = np.where(om > 0, om, np.nan)[:, :, None]
-    com, vel = per[:, :, 1:1 + dim] / safe, per[:, :, 1 + dim:1 + 2 * dim] / safe
     lo, hi = per[:, :, 1 + 2 * dim:1 + 3 * dim].copy(), per[:, :, 1 + 3 * dim:].copy()
     lo[om == 0] = np.nan
     hi[om == 0] = np.nan
-    total = d[:, DI["kinetic"]] + d[:, DI["gravitational"]] + d[:, DI["elastic"]]
-    scalars = {k: d[:, DI[k]].tolist() for k in ("kinetic", "gravitational", "elastic", "plastic", "mass",
-                                                 "max_speed", "min_J", "max_J")}
-    momentum = d[:, DI["px"]:DI["px"] + dim].copy()
-    angular = d[:, DI["lz"]].copy() if dim == 2 else d[:, DI["lx"]:DI["lz"] + 1].copy()
-    names = (*scalars, "total", "momentum", "angular_momentum", "object_mass", "object_com", "object_velocity",
-             "object_bbox_min", "object_bbox_max")
-    columns = (*scalars.values(), total.tolist(), momentum, angular, om, com, vel, lo, hi)
-    return [dict(zip(names, values, strict=True)) for values in zip(*columns, strict=True)]  # a dict per row
+    cols = {k: d[:, DI[k]].copy() for k in SCALARS[:-1]}
+    cols["total"] = d[:, DI["kinetic"]] + d[:, DI["gravitational"]] + d[:, DI["elastic"]]
+    cols.update(momentum=d[:, DI["px"]:DI["px"] + dim].copy(),
+                angular_momentum=d[:, DI["lz"]].copy() if dim == 2 else d[:, DI["lx"]:DI["lz"] + 1].copy(),
+                object_mass=om, object_com=per[:, :, 1:1 + dim] / safe,
+                object_velocity=per[:, :, 1 + dim:1 + 2 * dim] / safe, object_bbox_min=lo, object_bbox_max=hi)
+    return cols
+
+
+def diagnostics_row(cols: dict[str, np.ndarray], k: int) -> dict:
+    """Row k of `diagnostics_columns` as one frame's diagnostics dict: the scalars as Python floats, the
+    rest as arrays (views into the columns)."""
+    row = {name: float(cols[name][k]) for name in SCALARS}
+    row.update((name, cols[name][k]) for name in ARRAYS)
+    return row
+
+
+def unpack_diagnostics(bufs: np.ndarray, dim: int, n_objects: int, n_compiled: int) -> list[dict]:
+    """One diagnostics dict per row of `bufs` (see `diagnostics_columns`)."""
+    cols = diagnostics_columns(bufs, dim, n_objects, n_compiled)
+    return [diagnostics_row(cols, k) for k in range(len(bufs))]
 
 
 class ParticleGather:

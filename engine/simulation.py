@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -20,7 +20,7 @@ from .device_clock import most_substeps, new_clock, reach
 from .errors import SimulationDiverged
 from .materials import Kind
 from .particles import Emitter, ParticleSet
-from .readout import particle_arrays, static_particle_data, unpack_diagnostics
+from .readout import diagnostics_columns, diagnostics_row, particle_arrays, static_particle_data
 from .settings import WALL_TYPES, Domain, Numerics, TimeStepping, Walls
 from .solver import CI, FRAME_BLOCK, Sizes, Structure, bucketed, get_solver, slab_budget
 from .state import restore_state, take_state
@@ -55,13 +55,29 @@ class StepStats:
             self.cfl_advective = advective
 
 
-@dataclass
 class Frame:
-    index: int
-    time: float
-    stats: StepStats
-    diagnostics: dict = field(default_factory=dict)
-    current: bool = True  # the simulation's state (particles(), state()) is at this frame, not a later one
+    """One output frame: its index, time (s), the stepping since the last frame (`stats`), its diagnostics
+    and whether the simulation's state (particles(), state()) is at this frame rather than a later one
+    (`current`). A frame of `Simulation.frames` holds its block's diagnostics as columns (`columns`, row
+    `row`: engine.readout.diagnostics_columns) and makes its `diagnostics` dict when it is first read."""
+
+    __slots__ = ("index", "time", "stats", "current", "columns", "row", "_diagnostics")
+
+    def __init__(self, index: int, time: float, stats: StepStats, diagnostics: dict | None = None,
+                 current: bool = True, *, columns: dict[str, np.ndarray] | None = None, row: int = 0):
+        self.index, self.time, self.stats, self.current = index, time, stats, current
+        self.columns, self.row, self._diagnostics = columns, row, diagnostics
+
+    @property
+    def diagnostics(self) -> dict:
+        """Energies (J), mass (kg), momenta, max speed, J range, per-object mass, centre of mass, velocity
+        and bounding box (engine.readout.diagnostics_row)."""
+        if self._diagnostics is None:
+            self._diagnostics = diagnostics_row(self.columns, self.row) if self.columns is not None else {}
+        return self._diagnostics
+
+    def __repr__(self) -> str:
+        return f"Frame(index={self.index}, time={self.time!r}, stats={self.stats!r}, current={self.current})"
 
 
 class Simulation:
@@ -397,35 +413,37 @@ class Simulation:
         if rows is None:
             rows = self.solver.frame.rows(self.world, 0, len(pending))
         n_out = self.solver.n_diag_out
-        diags = self._unpack(rows[:len(pending), :n_out])
+        cols = self._columns(rows[:len(pending), :n_out])
+        totals = cols["total"].tolist()
         block, pending[:] = list(pending), []
         ck = rows[:len(block), n_out:n_out + len(CI)]  # the frames whose particle checks all passed, at once
         passed = ((ck[:, CI["nan"]] <= 0) & (ck[:, CI["j_particle"]] >= 1e29) & (ck[:, CI["outside"]] <= 0)).tolist()
         for k, (index, t, step, stats, injected) in enumerate(block):
-            row, diag = rows[k], diags[k]
+            row = rows[k]
             fail = None
             if not passed[k] or stats.cfl_advective > 1.0:  # (else _failure finds nothing)
                 fail = self._failure(row[n_out:n_out + len(CI)], stats, lambda r=row: r[-1])
             if fail is None:
-                growth, limit = self._energy_growth(diag["total"], injected)
+                growth, limit = self._energy_growth(totals[k], injected)
                 if growth > limit:
                     fail = ("energy", int(row[-1]),
                             f"total energy rose by {growth:.4g} J over start plus inflow (limit {limit:.4g} J)")
             if fail:
                 raise SimulationDiverged(check=fail[0], time=t, step=step, particle=fail[1], detail=fail[2],
                                          cfl=self._cfl(stats))
-            yield Frame(index, t, stats, diag, current=k == len(block) - 1)
+            yield Frame(index, t, stats, current=k == len(block) - 1, columns=cols, row=k)
 
     # ------------------------------------------------------------------ output (engine.readout)
     def diagnostics(self) -> dict:
         """Energies (J), mass (kg), momenta, max speed, and per-object centre of mass, velocity, bbox."""
         s = self.solver  # the frame-end kernel into its scratch row (its checks and worst particle unused)
         s.frame_end(FRAME_BLOCK, self._io.diagnostics)
-        return self._unpack(s.frame.rows(self.world, FRAME_BLOCK, FRAME_BLOCK + 1)[:, :s.n_diag_out])[0]
+        rows = s.frame.rows(self.world, FRAME_BLOCK, FRAME_BLOCK + 1)[:, :s.n_diag_out]
+        return diagnostics_row(self._columns(rows), 0)
 
-    def _unpack(self, bufs: np.ndarray) -> list[dict]:
-        """One diagnostics dict per row of `bufs` (rows of the solver's diagnostics layout)."""
-        return unpack_diagnostics(bufs, self.domain.dim, self.n_objects, self.solver.sz.n_objects)
+    def _columns(self, bufs: np.ndarray) -> dict[str, np.ndarray]:
+        """The diagnostics of the rows of `bufs` (rows of the solver's diagnostics layout) as columns."""
+        return diagnostics_columns(bufs, self.domain.dim, self.n_objects, self.solver.sz.n_objects)
 
     def particles(self, names: Sequence[str] = ("x", "v")) -> dict[str, np.ndarray]:
         """Particle arrays over the whole pool (capacity rows); rows of unborn particles are NaN.

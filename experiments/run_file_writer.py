@@ -108,6 +108,12 @@ class RunWriter:
         self._ds = {v: self.h5[v] for v in names}
         self._cols = {v: np.empty((FLUSH_FRAMES, *ds.shape[1:]), ds.dtype) for v, ds in self._ds.items()}
         self._snap = {v: self.h5[v] for v in ("snapshot_time", "snapshot_frame", *self.record.fields)}
+        # (buffer column, diagnostics name) of each per-frame variable taken from the engine's diagnostics
+        self._from_diag = [(self._cols[var], key) for var, key in (*SCALAR_DIAGNOSTICS, ("momentum", "momentum"))]
+        if "com" in self._cols:
+            self._from_diag += [(self._cols[var], key) for var, key in OBJECT_DIAGNOSTICS]
+        self._valid = {k: h5py.h5a.open(self.h5.id, k.encode()) for k in ("valid_frames", "valid_snapshots")}
+        self._spaces: dict[str, Any] = {}  # each dataset's file dataspace, for `_write` (reset when one grows)
         self._n_buf = 0
         self._snap_rows: list[tuple[int, float, int]] = []  # (snapshot, time, frame) not yet written
 
@@ -116,8 +122,9 @@ class RunWriter:
         h = self.h5
         self._write_snapshot_rows()
         h.flush()
-        h.attrs.modify("valid_frames", np.int64(self.n_frames))  # in place: same type and size
-        h.attrs.modify("valid_snapshots", np.int64(self.n_snapshots))
+        for name, n in (("valid_frames", self.n_frames), ("valid_snapshots", self.n_snapshots)):
+            attr = self._valid[name]  # in place: same type and size (h5py's attrs.modify: ~55 us more a call)
+            attr.write(np.full(attr.shape, n, np.int64))
         h.flush()
         if fsync or time.monotonic() - self._last_fsync > FSYNC_SECONDS:
             os.fsync(h.id.get_vfd_handle())
@@ -140,21 +147,25 @@ class RunWriter:
         if i == FLUSH_FRAMES:
             self._flush_frames()
             i = 0
-        d, s, c = frame.diagnostics, frame.stats, self._cols
+        s, c = frame.stats, self._cols
         c["time"][i] = frame.time
-        for var, key in SCALAR_DIAGNOSTICS:
-            c[var][i] = d[key]
-        c["momentum"][i] = d["momentum"]
-        c["angular_momentum"][i] = np.asarray(d["angular_momentum"]).reshape(-1)[-1] if self.dim == 2 \
-            else d["angular_momentum"]
+        cols = getattr(frame, "columns", None)  # a frame of Simulation.frames: its block's diagnostics, by row
+        if cols is not None:
+            r = frame.row
+            for col, key in self._from_diag:
+                col[i] = cols[key][r]
+            angular = cols["angular_momentum"][r]
+        else:
+            d = frame.diagnostics
+            for col, key in self._from_diag:
+                col[i] = d[key]
+            angular = d["angular_momentum"]
+        c["angular_momentum"][i] = np.asarray(angular).reshape(-1)[-1] if self.dim == 2 else angular
         n = int(s.substeps)
         c["substeps"][i] = n
         c["dt_min"][i] = s.dt_min if n and math.isfinite(s.dt_min) else np.nan
         c["dt_max"][i] = s.dt_max if n else np.nan
         c["cfl_wave"][i], c["cfl_advective"][i] = s.cfl_wave, s.cfl_advective
-        if "com" in c:
-            for var, key in OBJECT_DIAGNOSTICS:
-                c[var][i] = d[key]
         self._n_buf = i + 1
         if snapshot is None:
             snapshot = frame.index % self.record.every == 0
@@ -169,6 +180,17 @@ class RunWriter:
         size = max(needed, 2 * self._planned[dim_index])
         self._planned = (size, self._planned[1]) if dim_index == 0 else (self._planned[0], size)
         layout.resize_dimension(self.h5, ("frame", "snapshot")[dim_index], size)
+        self._spaces.clear()
+
+    def _write(self, name: str, ds: Any, start: int, rows: np.ndarray) -> None:
+        """`rows` (C-contiguous, the dataset's dtype) into dataset `ds` from row `start` on, through h5py's
+        low-level API: h5py's slicing costs about 50 us a write more (its selection and shape checks), some
+        20 writes every FLUSH_FRAMES frames and two at every snapshot."""
+        space = self._spaces.get(name)
+        if space is None:
+            space = self._spaces[name] = ds.id.get_space()
+        space.select_hyperslab((start,) + (0,) * (rows.ndim - 1), rows.shape)
+        ds.id.write(h5py.h5s.create_simple(rows.shape), space, rows)
 
     def _flush_frames(self) -> None:
         """Write the buffered diagnostics columns as one block along `frame`."""
@@ -180,7 +202,7 @@ class RunWriter:
         if i0 + n > self._planned[0]:
             self._grow(0, i0 + n)
         for var, col in self._cols.items():
-            self._ds[var][i0:i0 + n] = col[:n]
+            self._write(var, self._ds[var], i0, col[:n])
         self.n_frames += n
 
     def _snapshot(self, frame: Any, sim: Any) -> None:
@@ -191,7 +213,7 @@ class RunWriter:
         ds = self._snap
         self._snap_rows.append((j, float(frame.time), int(frame.index)))
         for field in self.record.fields:
-            ds[field][j] = arrays[PARTICLE_FIELDS[field][0]].astype(self._pdtype)
+            self._write(field, ds[field], j, arrays[PARTICLE_FIELDS[field][0]].astype(self._pdtype)[None])
         if sim.emitters:
             layout.write_static(self.h5, sim)
         self.n_snapshots += 1
@@ -201,9 +223,10 @@ class RunWriter:
         counted valid only by the mark that follows)."""
         rows, self._snap_rows = self._snap_rows, []
         if rows:
-            j0, j1 = rows[0][0], rows[-1][0] + 1  # consecutive snapshots
-            self._snap["snapshot_time"][j0:j1] = np.array([r[1] for r in rows])
-            self._snap["snapshot_frame"][j0:j1] = np.array([r[2] for r in rows], dtype=np.int64)
+            j0 = rows[0][0]  # the first of consecutive snapshots
+            for name, values in (("snapshot_time", [r[1] for r in rows]), ("snapshot_frame", [r[2] for r in rows])):
+                ds = self._snap[name]
+                self._write(name, ds, j0, np.array(values, dtype=ds.dtype))
 
     # ------------------------------------------------------------------ end
     def finish(self, status: str, *, complete: bool = True, attrs: Mapping | None = None) -> None:

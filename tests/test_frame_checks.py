@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from engine import Domain, Elastic, ParticleSet, Simulation, SimulationDiverged, StepStats, Water
+from engine.readout import diagnostics_row
 
 
 def lattice(lo, size, n):
@@ -78,7 +79,7 @@ def test_a_bad_particle_leaves_the_bounding_box_and_speed_of_the_others():
     poison(sim, 50, "v", (1,), np.nan)
     sim._end_frame(0, StepStats())  # the kernel's row, read without the checks (which fail)
     row = sim.solver.frame.rows(sim.world, 0, 1)
-    diag = sim._unpack(row[:, :sim.solver.n_diag_out])[0]
+    diag = diagnostics_row(sim._columns(row[:, :sim.solver.n_diag_out]), 0)
     for key in ("object_bbox_min", "object_bbox_max"):
         np.testing.assert_array_equal(diag[key], clean[key])
     assert np.isfinite(diag["max_speed"]) and diag["max_speed"] <= clean["max_speed"]
