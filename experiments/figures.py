@@ -22,6 +22,7 @@ from matplotlib.figure import Figure
 
 from . import points
 from .api import open_sweep
+from .render.outputs import frame_width
 from .status import DIVERGED, EXPECTED, FAILED
 from .storage import RUN_FILE
 from .summary import load_meta, table
@@ -31,7 +32,8 @@ SHEET_FILE = "snapshots.png"
 SHEET_MOMENTS = 4
 SHEET_MAX_POINTS = 40
 SHEET_PANEL = 2.4  # inches a panel of the contact sheet (360 px at its 150 dpi)
-SHEET_TILE = 672  # px a tile is drawn wide: about twice its panel, which scales it down (smooth, antialiased)
+SHEET_TILE = 2 * frame_width(SHEET_PANEL)  # px a tile is drawn wide: twice its frame in the sheet, halved there
+# (each pixel the mean of four: smooth, antialiased)
 LINE_STYLES = ("-", "--", ":", "-.")
 GRID_COLOR = "#b0b0b0"  # matplotlib's default grid colour
 

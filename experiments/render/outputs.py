@@ -99,6 +99,14 @@ def write_ply(path: Path, x: np.ndarray, v: np.ndarray | None, colors: np.ndarra
     return Path(path)
 
 
+def frame_width(panel_width: float, dpi: int = 150) -> int:
+    """The width (px) a frame wider than its panel is scaled down to in `contact_sheet`: the panel less a
+    margin of about 2 % each side, a multiple of 8 so that a frame drawn twice as wide (a multiple of 16, as
+    engine canvases are) is halved exactly (PIL's reduce: 0.4 ms a frame against 2.1 ms for a resize)."""
+    cell = int(round(panel_width * dpi))
+    return (cell - 2 * max(2, round(0.02 * cell))) // 8 * 8
+
+
 def contact_sheet(path: Path, images: list[np.ndarray], labels: list[str], title: str = "",
                   columns: int | None = None, panel_width: float = 3.2, dpi: int = 150) -> Path:
     """Key frames side by side (wrapping after `columns`), each labelled, on the dark background; each panel
@@ -114,7 +122,7 @@ def contact_sheet(path: Path, images: list[np.ndarray], labels: list[str], title
     rows = int(np.ceil(n / columns))
     cell = int(round(panel_width * dpi))
     h, w = images[0].shape[:2]
-    iw = w if w <= cell - 4 else cell - 2 * max(2, round(0.02 * cell))
+    iw = w if w <= cell - 4 else frame_width(panel_width, dpi)
     ih = int(round(iw * h / w))
     label_h = int(round((0.18 + 0.17 * max(label.count("\n") + 1 for label in labels)) * dpi))
     top = int(round((0.45 if title else 0.1) * dpi))
@@ -140,7 +148,9 @@ def contact_sheet(path: Path, images: list[np.ndarray], labels: list[str], title
         sheet.paste(drawn.crop((0, 0, min(drawn_w, width), min(drawn_h, height))), (0, 0))
     for img, (y0, x0) in zip(images, corners, strict=True):
         tile = Image.fromarray(np.ascontiguousarray(img[..., :3]))
-        if img.shape[:2] != (ih, iw):
+        if img.shape[:2] == (2 * ih, 2 * iw):  # drawn at twice the size: each pixel the mean of four
+            tile = tile.reduce(2)
+        elif img.shape[:2] != (ih, iw):
             tile = tile.resize((iw, ih), Image.BILINEAR)
         sheet.paste(tile, (x0, y0))
     Path(path).parent.mkdir(parents=True, exist_ok=True)
