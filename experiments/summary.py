@@ -234,7 +234,17 @@ def write_summary(sweep_dir: str | os.PathLike, meta: dict | None = None) -> tup
 
 
 def write_dataset(ds, path: str | os.PathLike) -> None:
+    """`ds` as netCDF-4 (h5netcdf) at `path`, written under a temporary name and moved into place. Through
+    xarray's store with HDF5's lock given: `to_netcdf` asks dask for its scheduler to pick a lock, which
+    imports dask.distributed (0.2 s and 200 modules, in a sweep that uses no dask); the file is the same."""
+    from xarray.backends import H5NetCDFStore
+    from xarray.backends.locks import HDF5_LOCK
+
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp")
-    ds.to_netcdf(tmp, engine="h5netcdf")
+    store = H5NetCDFStore.open(tmp, mode="w", lock=HDF5_LOCK)
+    try:
+        ds.dump_to_store(store)
+    finally:
+        store.close()
     os.replace(tmp, path)

@@ -41,10 +41,9 @@ LOCK = ".sweep.lock"
 def _preload(plot: bool) -> threading.Thread:
     """Import what the summary and the figures use on a thread while the points run, rather than after the
     last one, when a core would wait for it: xarray and its netCDF engine, the array libraries xarray
-    imports at its first variable to know their types (dask, scipy.sparse: 650 modules, 0.5 s) and at its
-    first write to find a dask scheduler (distributed: 0.27 s), the metrics, matplotlib."""
+    imports at its first variable to know their types (dask, scipy.sparse: 650 modules, 0.5 s), the
+    metrics, matplotlib (the summary's write asks dask for no scheduler: experiments.summary.write_dataset)."""
     def load() -> None:
-        import distributed  # noqa: F401
         import h5netcdf  # noqa: F401
         import numpy as np
         import xarray
