@@ -196,16 +196,27 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int | None = None, ex
         expected = {p.key: p.expected for p in plan.points}
         metric_cols = [m.column for m in plan.experiment.metrics]
         clock = SweepClock(jobs, started)
-        preload = _preload(plot) if todo else None
+        preload: list[threading.Thread] = []
         if todo:
             with SweepProgress(len(todo), metric_cols, console) as prog:
+                first = min(jobs, len(units_to_run))  # the units handed out before the preload begins (its
+                # imports hold the interpreter's lock: begun before them, they held back the first points 0.4 s)
+
+                handed = [0]
+
+                def started(job: Job) -> None:
+                    prog.started(job)
+                    handed[0] += 1
+                    if handed[0] >= first and not preload:
+                        preload.append(_preload(plot))
+
                 def finished(job: Job, done: dict) -> None:
                     clock.add(done)
                     prog.finished(job, done, final_status(done, expected[job.key]), expected[job.key])
 
-                ex.run(units_to_run, prog.started, finished)
-        if preload is not None:
-            preload.join()  # (done long before, unless the points took under a second)
+                ex.run(units_to_run, started, finished)
+        for thread in preload:
+            thread.join()  # (done long before, unless the points took under a second)
         write_summary(out, meta)
         df = table(out, load_meta(out))
         keys = {p.key for p in selected}
