@@ -9,6 +9,13 @@ time. Beside it the row's speed-up over one thread (a process of its own, run in
 own 2-process scaling at that moment (`benchmarks/core_scaling.py`): what the waits do not explain is lost
 in the cores themselves (a shared physical core, memory traffic) rather than in the schedule.
 
+`in process`: the same T-thread process then runs windows of substeps with the owned schedule's thread count
+set to 1 and to T in turn (ABBA, `--rounds` times; the same compiled kernels, the same pinned threads, the
+same particles and the same bits whichever thread count: only who does the work changes), and gives the
+median over the rounds of T threads' rate over one thread's. Beside the processes' T / 1 (a fresh process
+each, their placement and the host's phase drawn anew every run) it says what the second thread gains
+within a minute of one process.
+
     python benchmarks/thread_idle.py [--rows water mixed 3d cube scale-1] [--threads 2] [--substeps 400]
 
 The last line printed is one JSON object.
@@ -54,7 +61,24 @@ def poll_rate() -> float:
     return CALIBRATION_POLLS / (time.perf_counter() - t0)
 
 
-def measure(row: str, threads: int, substeps: int) -> dict:
+def in_process(sim, owned, dt: float, threads: int, substeps: int, rounds: int) -> list[float]:
+    """Rounds of windows of `substeps` at 1, T, T and 1 owned-schedule threads: T threads' rate over one's,
+    per round."""
+    def window(t: int) -> float:
+        owned.n_threads[None] = t
+        n0, t0 = sim.step_count, time.perf_counter()
+        sim.advance(sim.t + substeps * dt)
+        return (sim.step_count - n0) / (time.perf_counter() - t0)
+
+    ratios = []
+    for _ in range(rounds):
+        one, many, many2, one2 = window(1), window(threads), window(threads), window(1)
+        ratios.append((many + many2) / (one + one2))
+    owned.n_threads[None] = threads
+    return ratios
+
+
+def measure(row: str, threads: int, substeps: int, rounds: int = 0) -> dict:
     from engine.owned_schedule import IDLE
 
     sim, dt = throughput.engine_simulation(row, threads)
@@ -77,12 +101,15 @@ def measure(row: str, threads: int, substeps: int) -> dict:
         waits = {name: 1e3 * p / rate / steps for name, p in zip(IDLE, polls.tolist(), strict=True)}
         res.update(poll_rate=rate, idle_ms_per_substep=waits,
                    idle_share=sum(waits.values()) / (threads * res["ms_per_substep"]))
+        if rounds:
+            res["in_process"] = in_process(sim, owned, dt, threads, substeps, rounds)
     return res
 
 
-def run(row: str, threads: int, substeps: int) -> dict:
+def run(row: str, threads: int, substeps: int, rounds: int = 0) -> dict:
     out = subprocess.run([sys.executable, __file__, "--row", row, "--threads", str(threads),
-                          "--substeps", str(substeps)], capture_output=True, text=True, check=True).stdout
+                          "--substeps", str(substeps), "--rounds", str(rounds)],
+                         capture_output=True, text=True, check=True).stdout
     return json.loads(out.strip().splitlines()[-1])
 
 
@@ -93,13 +120,15 @@ def main(argv=None) -> int:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--substeps", type=int, default=400)
     ap.add_argument("--repeats", type=int, default=3, help="pairs of runs (one thread, T threads) per row")
+    ap.add_argument("--rounds", type=int, default=4,
+                    help="ABBA rounds of windows at 1 and T threads in each T-thread process (0: none)")
     ap.add_argument("--row", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.row:
-        print(json.dumps(measure(args.row, args.threads, args.substeps)))
+        print(json.dumps(measure(args.row, args.threads, args.substeps, args.rounds)))
         return 0
     T = args.threads
-    print(f"{'row':<9} {'ms/substep':>10} {'T / 1':>6} {'machine':>7} {'waiting':>8}   "
+    print(f"{'row':<9} {'ms/substep':>10} {'T / 1':>6} {'in process':>10} {'machine':>7} {'waiting':>8}   "
           "largest waits (thread-ms/substep)")
     results = []
     for row in args.rows:
@@ -107,19 +136,23 @@ def main(argv=None) -> int:
         for _ in range(args.repeats):
             if (m := core_scaling(T)) is not None:
                 machine.append(m)
-            pairs.append((run(row, 1, args.substeps), run(row, T, args.substeps)))
+            pairs.append((run(row, 1, args.substeps), run(row, T, args.substeps, args.rounds)))
         speedup = statistics.median(a["ms_per_substep"] / b["ms_per_substep"] for a, b in pairs)
         many = [b for _, b in pairs]
         share = statistics.median(b["idle_share"] for b in many)
         names = many[0]["idle_ms_per_substep"]
         waits = {k: statistics.median(b["idle_ms_per_substep"][k] for b in many) for k in names}
         top = sorted(waits.items(), key=lambda kv: -kv[1])[:3]
+        inside = [r for b in many for r in b.get("in_process", [])]
         res = {"row": row, "threads": T, "speedup": speedup,
+               "in_process": statistics.median(inside) if inside else None,
+               "in_process_range": [min(inside), max(inside)] if inside else None,
                "machine": statistics.median(machine) if machine else None,
                "ms_per_substep": statistics.median(b["ms_per_substep"] for b in many), "idle_share": share,
                "idle_ms_per_substep": waits, "runs": pairs}
         results.append(res)
-        print(f"{row:<9} {res['ms_per_substep']:>10.3f} {speedup:>6.2f} {res['machine'] or 0:>7.2f} "
+        print(f"{row:<9} {res['ms_per_substep']:>10.3f} {speedup:>6.2f} {res['in_process'] or 0:>10.2f} "
+              f"{res['machine'] or 0:>7.2f} "
               f"{100 * share:>6.1f} %   " + ", ".join(f"{k} {v:.3f}" for k, v in top), flush=True)
     print(json.dumps({"threads": T, "rows": results}))
     return 0
