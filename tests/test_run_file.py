@@ -196,3 +196,33 @@ def test_render_view_of_a_run_is_what_xarray_reads(tmp_path, stopped):
                 src.position(src.n_frames)
     finally:
         src.close()
+
+
+def test_frames_by_columns_write_what_their_dicts_write(tmp_path):
+    """A frame of Simulation.frames carries its block's diagnostics as columns; the writer takes its values from
+    there. The same frames as plain dicts (a Frame made by hand, as frame 0 is) must give the same file."""
+    from engine import Frame
+    from engine.readout import diagnostics_row
+
+    spec = _spec(duration=0.2)
+    paths = [tmp_path / "columns.nc", tmp_path / "dicts.nc"]
+    for path in paths:  # one after the other: simulations of one structure share the process's solver
+        sim = spec.build()
+        w = RunWriter(path, sim, scene=spec.to_dict(), record=RECORD)
+        for frame in sim.frames(duration=0.2, fps=40, sync_every=2):
+            if path == paths[0]:
+                if frame.columns is not None:
+                    assert frame.diagnostics is frame.diagnostics  # made when first read, then kept
+                    row = diagnostics_row(frame.columns, frame.row)
+                    assert list(row) == list(frame.diagnostics)
+                    assert all(np.array_equal(row[k], frame.diagnostics[k]) for k in row)
+                w.append(frame, sim)
+            else:
+                w.append(Frame(frame.index, frame.time, frame.stats, dict(frame.diagnostics), frame.current), sim)
+        w.finish("ok")
+    with h5py.File(paths[0]) as x, h5py.File(paths[1]) as y:
+        names = [k for k in x if isinstance(x[k], h5py.Dataset)]
+        assert "com" in names and "kinetic_energy" in names and "position" in names
+        for k in names:
+            assert np.array_equal(x[k][()], y[k][()], equal_nan=x[k].dtype.kind == "f"), k
+        assert x["time"].shape[0] == 9

@@ -126,3 +126,20 @@ def test_coordinate_values_are_storable():
     assert coord_values([True, False]).dtype == np.uint8
     assert list(coord_values(["a", {"type": "snow"}, None])) == ["a", '{"type":"snow"}', "null"]
     assert coord_values([1, 2]).dtype.kind == "i"
+
+
+def test_metrics_nc_is_what_to_netcdf_writes(fake_sweep, tmp_path):
+    """write_dataset goes through xarray's H5NetCDFStore (no dask scheduler asked for a lock): the file must read
+    back as the one Dataset.to_netcdf writes, attributes and types included."""
+    from experiments.summary import write_dataset
+
+    plan, out = fake_sweep
+    write_summary(out)
+    ds = dataset(out)
+    write_dataset(ds, tmp_path / "store.nc")
+    ds.to_netcdf(tmp_path / "xarray.nc", engine="h5netcdf")
+    with xr.open_dataset(tmp_path / "store.nc", engine="h5netcdf") as a, \
+            xr.open_dataset(tmp_path / "xarray.nc", engine="h5netcdf") as b:
+        xr.testing.assert_identical(a.load(), b.load())
+        assert all(a[v].dtype == b[v].dtype for v in a.variables)
+        assert a["max_speed"].attrs["units"] == "m/s"
