@@ -45,12 +45,6 @@ def diagnostics_row(cols: dict[str, np.ndarray], k: int) -> dict:
     return row
 
 
-def unpack_diagnostics(bufs: np.ndarray, dim: int, n_objects: int, n_compiled: int) -> list[dict]:
-    """One diagnostics dict per row of `bufs` (see `diagnostics_columns`)."""
-    cols = diagnostics_columns(bufs, dim, n_objects, n_compiled)
-    return [diagnostics_row(cols, k) for k in range(len(bufs))]
-
-
 class ParticleGather:
     """Per-field kernels that copy one world's active particles into a host array in particle order
     (row pid[p] <- slot p), compiled at a field's first read and launched through engine.launch: a snapshot

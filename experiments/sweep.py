@@ -199,10 +199,9 @@ def run_sweep(plan: Plan, out: str | os.PathLike, *, jobs: int | None = None, ex
         preload: list[threading.Thread] = []
         if todo:
             with SweepProgress(len(todo), metric_cols, console) as prog:
-                first = min(jobs, len(units_to_run))  # the units handed out before the preload begins (its
-                # imports hold the interpreter's lock: begun before them, they held back the first points 0.4 s)
-
-                handed = [0]
+                # the preload begins once the first units are handed out: its imports hold the interpreter's
+                # lock, which handing them out needs
+                first, handed = min(jobs, len(units_to_run)), [0]
 
                 def started(job: Job) -> None:
                     prog.started(job)
