@@ -12,7 +12,7 @@ slabs in the substep once they are in slab order, and takes the others' unclaime
 Phases, each over every chunk:
 
 1. the chunk's lowest and highest position;
-2. the axis of largest extent (every thread folds the chunks' extents itself), each particle's slab and the
+2. the axes of largest extent (every thread folds the chunks' extents itself), each particle's slab and the
    chunk's count per slab;
 3. each slab's start and each chunk's first place in every slab, from the counts (every thread sums them
    itself), and the chunk's particles into `order` there: a counting sort, stable by pool slot, so `order`
@@ -51,7 +51,7 @@ class OwnedRebin:
         """The kernel rebin(io) (io: engine.worlds' rebin rows) moving the fields of `pairs` (field, scratch)
         in `rounds` (engine.scatter.scratch_rounds)."""
         sc = self.sc
-        s, dim, width, n_slabs = sc.s, sc.s.st.dim, sc.width, sc.n_slabs
+        s, dim, slabs, n_slabs = sc.s, sc.s.st.dim, sc.slabs, sc.n_slabs
         n_threads = sc.owned.n_threads
         x, n_active, sel = s.x, s.n_active, s.sel
         order, key, slab_start, n_binned, axis_of = sc.order, sc.key, sc.slab_start, sc.n_binned, sc.axis
@@ -93,32 +93,24 @@ class OwnedRebin:
             hi_f[c, 0] = hi
 
         @ti.func
-        def widest_axis() -> ti.i32:
+        def widest_axes():
             C = n_threads[None] * CHUNKS_PER_THREAD
             lo, hi = ti.Vector([1e30] * dim), ti.Vector([-1e30] * dim)
             for c in range(C):
                 lo, hi = ti.min(lo, lo_f[c, 0]), ti.max(hi, hi_f[c, 0])
-            span = hi - lo
-            axis, widest = 0, span[0]
-            for d in ti.static(range(1, dim)):
-                if span[d] > widest:
-                    axis, widest = d, span[d]
-            return axis
+            return slabs.widest(hi - lo, sc.cut[None])
 
         @ti.func
         def chunk_keys(c):
-            axis = widest_axis()
+            axes = widest_axes()
             if c == 0:
-                axis_of[0] = axis
+                axis_of[0] = axes
             for sl in range(n_slabs):
                 count[c, sl] = 0
             j0, j1 = chunk(c)
             for p in range(j0, j1):
                 base, fx = stencil_base(0, x[p])
-                k = 0
-                for d in ti.static(range(dim)):
-                    if d == axis:
-                        k = base[d] // width
+                k = slabs.index(base, axes)
                 key[p] = k
                 count[c, k] += 1
 

@@ -9,20 +9,21 @@ Two costs kept the second core from paying off on substeps of a millisecond or l
 - Tasks went to whichever thread was free, so a particle scattered by one core in P2G was gathered by the
   other in G2P, and its cache lines, and those of the grid nodes around it, moved between the cores.
 
-Here a launch runs several substeps (until engine.device_clock ends it: a re-binning or a check due,
-t_end) as one parallel loop of T tasks, one per pool thread (pinned to a core of its own: engine.cpu_pool).
-Each thread owns a contiguous run of slabs holding about 1/T of the particles (planned each substep from
-the binning's slab counts) and works on its own particles and nodes in every phase: (the stress pass: its
-particles, in blocks), P2G's two colours (its slabs of each), the grid update (the node rows of its slabs),
-G2P (its particles, in slab order, in blocks). (Image walls and emitters keep the pool's schedule: their
-folds in this loop doubled its compile time.) A thread done with its own work takes what the others have
-not begun (a slab, or a block of particles), so a late or slow thread holds no phase up; a thread that
-finds a phase's work all taken waits until all of it is done (a count of finished units since the launch
-began), then goes on to the next. What is serial between two phases (the stress pass's fold of the box)
-or two substeps (the maxima, the clock, the next substep's box and runs) is done by the first thread
-there while the others wait for it. A thread that never comes (a kernel compiled where the pool was
-smaller) leaves its work to the others: nothing waits for a thread, only for work or a section that a
-running thread holds.
+Here a launch runs several substeps (until engine.device_clock ends it: a re-binning or a check due, t_end) as
+one parallel loop of T tasks, one per pool thread (pinned to a core of its own: engine.cpu_pool). Each thread
+owns a contiguous run of slabs holding about 1/T of the particles (planned each substep from the binning's
+slab counts) and works on its own particles and nodes in every phase: (the stress pass: its particles, in
+blocks), P2G's colours (its slabs of each: two in 2D, four in 3D's columns, engine.slabs), the grid update
+(the node rows of its slabs), G2P (its particles, in slab order, in blocks). Slabs with nothing to do in a
+phase (no particles, no nodes of the box) are counted done before it begins. (Image walls and emitters keep
+the pool's schedule: their folds in this loop doubled its compile time.) A thread done with its own work takes
+what the others have not begun (a slab, or a block of particles), so a late or slow thread holds no phase up;
+a thread that finds a phase's work all taken waits until all of it is done (a count of finished units since
+the launch began), then goes on to the next. What is serial between two phases (the stress pass's fold of the
+box) or two substeps (the maxima, the clock, the next substep's box and runs) is done by the first thread
+there while the others wait for it. A thread that never comes (a kernel compiled where the pool was smaller)
+leaves its work to the others: nothing waits for a thread, only for work or a section that a running thread
+holds.
 
 Between substeps the threads wait busily inside the loop rather than in the pool: on a virtual machine
 that halts an idle vCPU at once (cpuidle haltpoll with no poll time), one launch per substep woke each
@@ -41,11 +42,13 @@ from .substep import G2P_BLOCK
 
 MAX_THREADS = 64
 LINE = 16  # i32 per cache line: each counter and claim on a line of its own (no false sharing)
-UPDATE = 2  # the phases with slab claims: P2G's colours 0 and 1, then the grid update
-STRESS, G2P = 3, 4  # the phases over blocks of particles: the stress pass (3D, costly updates), G2P
-N_PHASES = 5
-FOLD, BETWEEN = 5, 6  # the other waits counted in `idle`: for the stress pass's fold, between substeps
-IDLE = ("p2g_colour_0", "p2g_colour_1", "grid_update", "stress_pass", "g2p", "stress_fold", "between_substeps")
+COLOURS = 4  # P2G's colours at most (engine.slabs: 2 in 2D, 4 in 3D), phases 0 to 3
+UPDATE = COLOURS  # the phases with slab claims: P2G's colours, then the grid update
+STRESS, G2P = UPDATE + 1, UPDATE + 2  # the phases over blocks of particles: the stress pass (3D), G2P
+N_PHASES = G2P + 1
+FOLD, BETWEEN = N_PHASES, N_PHASES + 1  # the other waits counted in `idle`: the stress pass's fold, between
+IDLE = (*(f"p2g_colour_{c}" for c in range(COLOURS)), "grid_update", "stress_pass", "g2p", "stress_fold",
+        "between_substeps")
 
 
 class OwnedSchedule:
@@ -87,16 +90,43 @@ class OwnedSchedule:
         n_threads, gen, split, claim_f = self.n_threads, self.gen, self.split, self.claim
         total, block_claim, section, published, halt, gen0 = (self.total, self.block_claim, self.section,
                                                               self.published, self.halt, self.gen0)
-        slab_start, n_slabs, width, axis_of, box, sel = sc.slab_start, sc.n_slabs, sc.width, sc.axis, s.box, s.sel
+        slab_start, n_slabs, slabs, axis_of, box, sel = sc.slab_start, sc.n_slabs, sc.slabs, sc.axis, s.box, s.sel
         n_active = s.n_active
         dim = s.st.dim
-        half = n_slabs // 2
+        n_colours, per_colour = slabs.n_colours, slabs.per_colour
+        assert n_colours <= COLOURS
         B = G2P_BLOCK
         with_stress = stress_block is not None
 
         @ti.func
+        def has_particles(sl) -> ti.i32:
+            return slab_start[0, sl] < slab_start[0, sl + 1]
+
+        @ti.func
+        def has_nodes(sl) -> ti.i32:
+            r0, r1 = slabs.rows(sl, axis_of[0], box[0, 0], box[0, 1])
+            return (r0 < r1).all()
+
+        @ti.func
+        def skip_empty(update: ti.template()):
+            """Count the substep's slabs with nothing to do (P2G's without particles, or the grid update's
+            without nodes of the box) as done, each in its phase, before any thread can begin the phase
+            (serial: in a prologue or, for the grid update with the stress pass, its fold): no thread claims
+            them (4 colours of columns scan many empty slabs in 3D)."""
+            for sl in range(n_slabs):
+                if ti.static(update):
+                    if not has_nodes(sl):
+                        ti.atomic_add(total[UPDATE, 0], 1)
+                elif not has_particles(sl):
+                    ti.atomic_add(total[slabs.colour(sl), 0], 1)
+
+        @ti.func
         def plan():
-            """Runs of slabs with about 1/T of the particles each (serial: in a prologue)."""
+            """Runs of slabs with about 1/T of the particles each, and the empty slabs counted done (serial:
+            in a prologue, the box set)."""
+            skip_empty(False)
+            if ti.static(not with_stress):  # (the stress pass finds the box, then counts them)
+                skip_empty(True)
             T = n_threads[None]
             total_n = slab_start[0, n_slabs]
             split[0] = 0
@@ -139,12 +169,7 @@ class OwnedSchedule:
         @ti.func
         def slab_rows(sl, body: ti.template(), dt):
             """body(0, node, dt) for the box's nodes in slab sl's rows."""
-            lo, hi, axis = box[0, 0], box[0, 1], axis_of[0]
-            r0, r1 = lo, hi
-            for d in ti.static(range(dim)):
-                if d == axis:
-                    r0[d] = ti.max(lo[d], sl * width)
-                    r1[d] = ti.min(hi[d], (sl + 1) * width)
+            r0, r1 = slabs.rows(sl, axis_of[0], box[0, 0], box[0, 1])
             if ti.static(dim == 2):
                 for i in range(r0[0], r1[0]):
                     for j in range(r0[1], r1[1]):
@@ -157,25 +182,22 @@ class OwnedSchedule:
 
         @ti.func
         def slab_phase(mine, phase, g, io: ti.template(), dt, update: ti.template()):
-            """P2G's slabs of one colour (phase 0 or 1) or, with `update`, the grid update's (every slab), each
+            """P2G's slabs of one colour (the phase) or, with `update`, the grid update's (every slab), each
             thread its own run first, then the others' unclaimed slabs."""
             T = n_threads[None]
             for k in range(T):
                 q = (mine + k) % T
-                sl = split[q]
-                if ti.static(not update):
-                    sl += (sl + phase) % 2  # the run's first slab of this colour
-                while sl < split[q + 1]:
-                    if claimed(phase, sl, g):
-                        if ti.static(update):
-                            slab_rows(sl, update_node, dt)
-                        else:
-                            p2g_slab(0, sl, io)
-                        ti.atomic_add(total[phase, 0], 1)
+                for sl in range(split[q], split[q + 1]):  # (nested ifs: Taichi's `and` does not short-circuit)
                     if ti.static(update):
-                        sl += 1
-                    else:
-                        sl += 2
+                        if has_nodes(sl):
+                            if claimed(phase, sl, g):
+                                slab_rows(sl, update_node, dt)
+                                ti.atomic_add(total[phase, 0], 1)
+                    elif slabs.colour(sl) == phase:
+                        if has_particles(sl):
+                            if claimed(phase, sl, g):
+                                p2g_slab(0, sl, io)
+                                ti.atomic_add(total[phase, 0], 1)
 
         @ti.func
         def block_phase(mine, which: ti.template(), g, body: ti.template(), io: ti.template()):
@@ -218,15 +240,16 @@ class OwnedSchedule:
                         wait(mine, STRESS, k * n)
                         if once(0, g):
                             fold_stress()
+                            skip_empty(True)
                             ti.atomic_max(published[0], g)
                         polls = ti.i64(0)
                         while ti.atomic_add(published[0], 0) < g:
                             polls += 1
                         idle[mine, FOLD] += polls
                     dt = io[0, 1]
-                    for color in range(2):  # a loop, not unrolled: P2G (the bulk of the kernel) compiled once
+                    for color in range(n_colours):  # a loop, not unrolled: P2G (the kernel's bulk) compiled once
                         slab_phase(mine, color, g, io, dt, False)
-                        wait(mine, color, k * half)
+                        wait(mine, color, k * per_colour)
                     slab_phase(mine, UPDATE, g, io, dt, True)
                     wait(mine, UPDATE, k * n_slabs)
                     block_phase(mine, 1, g, g2p_block, io)

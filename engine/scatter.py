@@ -1,6 +1,7 @@
-"""The CPU scatter schedule: particles binned on the device into slabs of `slab_width` grid nodes along the
-axis of largest extent; slabs of one parity never write the same grid node, so P2G scatters every other
-slab in parallel, each slab serially by one thread, without atomics.
+"""The CPU scatter schedule: particles binned on the device into slabs (engine.slabs: `width` grid nodes along
+the axis of largest extent in 2D, columns across the two widest in 3D); slabs of one colour never write the
+same grid node, so P2G scatters the slabs of a colour in parallel, each slab serially by one thread, without
+atomics.
 
 Binning moves the particles themselves: every per-particle field is permuted into slab order, so a slab's
 particles lie next to each other in memory and P2G, G2P and the frame pass read the pool in sequence
@@ -13,7 +14,7 @@ slab-sorted index list `order`.
 `Scatter(solver)` holds the binning fields; `build(stencil_base, p2g_particle, particle_state)` compiles
 the re-binning kernel and returns the coloured P2G loop. Particles not yet binned (emitted since) are
 scattered with atomic adds; that loop is compiled only for scenes with emitters. With one thread the slabs
-run in one serial loop in the order of the two colours, so P2G is compiled once rather than once per colour.
+run in one serial loop in the order of the colours, so P2G is compiled once rather than once per colour.
 """
 
 
@@ -22,6 +23,9 @@ import taichi as ti
 from . import runtime
 from .owned_rebin import OwnedRebin
 from .owned_schedule import OwnedSchedule
+from .slabs import Slabs, slab_budget, slab_width
+
+__all__ = ["REBIN_BLOCK", "REORDER_MIN", "Scatter", "scratch_rounds", "slab_budget", "slab_width"]
 
 REBIN_BLOCK = 256  # particles per task of the extent's pass
 
@@ -37,7 +41,6 @@ def scratch_rounds(pairs: list) -> list[list[int]]:
         free.append(q)
     return rounds
 
-SLAB_WIDTH_2D = 8  # grid nodes per slab of the colored (lock-free) scatter in 2D
 # Particles are moved into slab order from this many on: every pool. Measured (tenth session, quiet 2-core
 # machine, same runs against 131,072): 2 threads +4-5 % on mpm128's random pools (mixed, water) and mpm3d,
 # 1 thread +1-2 %; the block drop and the ball into target (5,771 and 50,804 particles) 0.99-1.00x, the
@@ -46,27 +49,14 @@ SLAB_WIDTH_2D = 8  # grid nodes per slab of the colored (lock-free) scatter in 2
 REORDER_MIN = 0
 
 
-def slab_width(dim: int, stencil: int) -> int:
-    """Grid nodes per slab: 8 in 2D; in 3D the narrowest that leaves a cell of travel (stencil + 1), since a
-    3D body spans fewer nodes per axis for its particles and three 8-node slabs across a compact body are
-    too few to share (mpm3d's water at 2 threads 1.21x, the 15,625-particle cube 1.10x, measured against 8;
-    1 thread unchanged; in 2D 4-node slabs cost mpm128's mixed scene 9 % at 2 threads)."""
-    return SLAB_WIDTH_2D if dim == 2 else stencil + 1
-
-
-def slab_budget(dim: int, stencil: int) -> int:
-    """Cells a particle may travel after binning before slabs of one colour could write the same node."""
-    return (slab_width(dim, stencil) - stencil + 1) // 2
-
-
 class Scatter:
     """Slab fields of one solver and the kernels that fill and use them."""
 
     def __init__(self, s):
         self.s = s
         W, cap = s.worlds, s.worlds * s.stride
-        self.width = width = slab_width(s.st.dim, s.st.stencil)
-        self.n_slabs = 2 * ((max(s.sz.grid) // width + 3) // 2)  # even: two colours of equal count
+        self.slabs = Slabs(s.st.dim, s.st.stencil, max(s.sz.grid))
+        self.width, self.n_slabs = self.slabs.width, self.slabs.n
         self.order = ti.field(ti.i32, cap)  # each world's pool slots sorted by slab (the identity once moved)
         self.key = ti.field(ti.i32, cap)  # each particle's slab while binning
         self.slab_start = ti.field(ti.i32, (W, self.n_slabs + 1))
@@ -75,7 +65,9 @@ class Scatter:
         self.reorder_min = ti.field(ti.i32, ())  # REORDER_MIN, in a field: a test can lower it, nothing recompiles
         self.reorder_min[None] = REORDER_MIN
         self.extent = ti.Vector.field(s.st.dim, float, (W, 2))  # each world's lowest and highest position
-        self.axis = ti.field(ti.i32, W)  # each world's binning axis
+        self.axis = ti.Vector.field(self.slabs.axes, ti.i32, W)  # each world's slab axes, the widest first
+        self.cut = ti.field(ti.i32, ())  # 3D: columns (1) or slabs along the widest axis only (0); a field:
+        self.cut[None] = 1  # a benchmark switches it in one process, nothing recompiles
         # one world on several pinned threads: one loop, each thread on its own slabs (engine.owned_schedule;
         # emitted particles join the slabs later; image walls' folds in that loop doubled its compile time,
         # 9.6 -> 19.7 s; unpinned threads keep the pool's schedule, which sleeps where this one waits busily)
@@ -107,14 +99,14 @@ class Scatter:
         pairs = self._scratch(particle_state)
         rounds = scratch_rounds(pairs)
         x, n_active, max_c, sel, dxf = s.x, s.n_active, s.max_c, s.sel, s.dx
-        extent, reorder_min, axis_of = self.extent, self.reorder_min, self.axis
+        extent, reorder_min, axis_of, cut = self.extent, self.reorder_min, self.axis, self.cut
         order, key, slab_start, cursor, n_binned, n_slabs = (self.order, self.key, self.slab_start, self.cursor,
                                                               self.n_binned, self.n_slabs)
-        width = self.width
+        slabs = self.slabs
 
         @ti.kernel
         def rebin(io: ti.types.ndarray()):
-            """Sort each selected world's active particles into slabs along the axis of its largest extent
+            """Sort each selected world's active particles into slabs along the axes of its largest extent
             (stable: within a slab by pool slot), and move them there, so the binning, and with it the order
             of the scatter's sums, is deterministic."""
             sel.select(io)
@@ -136,23 +128,14 @@ class Scatter:
             ti.loop_config(serialize=True)
             for k in range(sel.n_selected[None]):
                 w = sel.selected[k]
-                span = extent[w, 1] - extent[w, 0]
-                axis, widest = 0, span[0]
-                for d in ti.static(range(1, dim)):
-                    if span[d] > widest:
-                        axis, widest = d, span[d]
-                axis_of[w] = axis
+                axis_of[w] = slabs.widest(extent[w, 1] - extent[w, 0], cut[None])
             ti.loop_config(serialize=serial)
             for i in range(sel.span(n)):  # each particle's slab
                 w, j = sel.item(i, n)
                 if j < n_active[w]:
                     p = sel.start(w) + j
                     base, fx = stencil_base(w, x[p])
-                    k = 0
-                    for d in ti.static(range(dim)):
-                        if d == axis_of[w]:
-                            k = base[d] // width
-                    key[p] = k
+                    key[p] = slabs.index(base, axis_of[w])
             ti.loop_config(serialize=True)  # counted, summed and ordered serially (atomic counts contend)
             for k in range(sel.n_selected[None]):
                 w = sel.selected[k]
@@ -193,7 +176,7 @@ class Scatter:
                 n_binned[w] = n_active[w]
 
         self.rebin = OwnedRebin(self).build(stencil_base, pairs, rounds) if self.owned is not None else rebin
-        half = n_slabs // 2
+        majors, minor = slabs.per_axis // 2, slabs.minor
 
         @ti.func
         def p2g_slab(w, sl, io: ti.template()):
@@ -209,16 +192,17 @@ class Scatter:
 
         @ti.func
         def p2g_colored(io: ti.template()):
-            if ti.static(serial):  # one thread: the slabs in the parallel schedule's order, in one loop
-                ti.loop_config(serialize=True)  # (the same sums to the bit; P2G compiled once, not twice)
+            if ti.static(serial):  # one thread: the slabs in the colours' order, in one loop
+                ti.loop_config(serialize=True)  # (the same sums to the bit; P2G compiled once, not per colour)
                 for i in range(sel.span(n_slabs)):
                     w, q = sel.item(i, n_slabs)
-                    p2g_slab(w, 2 * (q % half) + q // half, io)
-            else:
-                for color in ti.static(range(2)):
+                    p2g_slab(w, slabs.colour_order(q), io)
+            else:  # the major digit's two colours in turn, a task a major slab: its tiles in colour order
+                for color in ti.static(range(2)):  # (the colours' order of sums: engine.slabs)
                     ti.loop_config(block_dim=1)
-                    for i in range(sel.span(half)):  # every other slab in parallel, each slab serially
-                        w, k = sel.item(i, half)
-                        p2g_slab(w, 2 * k + color, io)
+                    for i in range(sel.span(majors)):
+                        w, k = sel.item(i, majors)
+                        for m in range(minor):
+                            p2g_slab(w, (2 * k + color) * minor + slabs.minor_order(m), io)
 
         return p2g_colored

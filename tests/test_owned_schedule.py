@@ -27,6 +27,10 @@ ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = """
 import json, sys
 import numpy as np
+if sys.argv[7] == "1":  # exact arithmetic: Taichi's fast math off (no contraction into fused multiply-adds)
+    import taichi as ti
+    _init = ti.init
+    ti.init = lambda **kw: _init(**dict(kw, fast_math=False))
 from engine import Domain, Elastic, Numerics, ParticleSet, Simulation, Snow, Water, runtime
 threads, runs, dim, boundary, keep = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]), sys.argv[4], sys.argv[5]
 one_a_launch = sys.argv[6] == "1"
@@ -78,11 +82,11 @@ print(json.dumps({"x": x["x"][:sim.n_active].tolist(), "v": x["v"][:sim.n_active
 
 
 def run(threads: int, runs: int = 0, dim: int = 2, boundary: str = "nodes", pin: bool = True,
-        keep: bool = False, one_a_launch: bool = False) -> dict:
+        keep: bool = False, one_a_launch: bool = False, exact: bool = False) -> dict:
     env = dict(os.environ, PYTHONPATH=str(ROOT), MPM_PIN_THREADS="1" if pin else "0")
     env.pop("MPM_THREADS", None)
     r = subprocess.run([sys.executable, "-c", SCRIPT, str(threads), str(runs), str(dim), boundary, str(int(keep)),
-                        str(int(one_a_launch))],
+                        str(int(one_a_launch)), str(int(exact))],
                        capture_output=True, text=True, env=env, cwd=ROOT, timeout=900)
     assert r.returncode == 0, r.stderr[-3000:]
     return json.loads(r.stdout.strip().splitlines()[-1])
@@ -137,6 +141,18 @@ def test_unpinned_threads_and_runs_nobody_owns_change_nothing():
     orphaned = run(2, runs=5)  # five runs of slabs, two threads: three runs are all taken over
     assert orphaned["owned"]
     assert same(one, orphaned)
+
+
+@multicore
+def test_every_3d_schedule_adds_in_the_colours_order():
+    """3D's four colours of columns (engine.slabs) run as four phases on the owned schedule, as two loops of
+    major slabs on the pool's, and in one loop at one thread: each node's sum is added in the same order in
+    all three, so with exact arithmetic (fast math off, see the docstring) the bits are the same."""
+    one = run(1, dim=3, exact=True)
+    pool = run(2, dim=3, pin=False, exact=True)
+    owned = run(2, dim=3, exact=True)
+    assert not pool["owned"] and owned["owned"]
+    assert same(one, pool) and same(one, owned)
 
 
 @multicore

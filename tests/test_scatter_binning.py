@@ -1,8 +1,9 @@
-"""The CPU scatter's re-binning on the device (engine/scatter.py): every active particle in exactly one
-slab, slabs along the axis of largest extent, each particle in the slab of its own P2G stencil base, the
-particles themselves moved into slab order (each slot's pid names its particle) and the order within a
-slab that of the slots before (so the scatter's sums are deterministic), with the state a reader sees,
-in particle order, unchanged by the move."""
+"""The CPU scatter's re-binning on the device (engine/scatter.py, engine/slabs.py): every active particle in
+exactly one slab, slabs along the axis of largest extent in 2D and columns across the two widest in 3D, each
+particle in the slab of its own P2G stencil base, no two slabs of one colour writing the same grid node
+even after the travel the re-binning test allows, the particles themselves moved into slab order (each
+slot's pid names its particle) and the order within a slab that of the slots before (so the scatter's sums
+are deterministic), with the state a reader sees, in particle order, unchanged by the move."""
 
 import numpy as np
 import pytest
@@ -13,15 +14,40 @@ KEEP = 2**31 - 1  # a reorder_min no pool reaches: the slots stay
 
 
 def block(lo, size, n, material, name):
-    axes = [lo[d] + (np.arange(n[d]) + 0.5) / n[d] * size[d] for d in range(2)]
+    axes = [lo[d] + (np.arange(n[d]) + 0.5) / n[d] * size[d] for d in range(len(lo))]
     x = np.stack([m.ravel() for m in np.meshgrid(*axes, indexing="ij")], axis=1)
     rng = np.random.default_rng(len(name))
     return ParticleSet(name=name, positions=x + rng.normal(0, 1e-3, x.shape), material=material,
-                       volume=size[0] * size[1])
+                       volume=float(np.prod(size)))
+
+
+def check_colours(slabs, axes, base, keys):
+    """Two slabs of one colour never reach the same grid node: along some slab axis their particles' stencils
+    (grown by the cells a particle may travel before the next re-binning) lie apart."""
+    from engine.slabs import slab_budget
+
+    reach = slab_budget(slabs.dim, 3)
+    span = {}
+    for k in np.unique(keys):
+        b = base[keys == k][:, [a for a in axes if a >= 0]]  # (the axes cut)
+        span[int(k)] = (b.min(axis=0) - reach, b.max(axis=0) + 2 + reach)  # nodes [lo, hi] along each axis
+
+    def colour(k):
+        digits = [(k // slabs.per_axis ** (len(axes) - 1 - i)) % slabs.per_axis for i in range(len(axes))]
+        return tuple(d % 2 for d in digits)
+
+    same_colour = 0
+    for k1, (lo1, hi1) in span.items():
+        for k2, (lo2, hi2) in span.items():
+            if k1 < k2 and colour(k1) == colour(k2):
+                same_colour += 1
+                assert np.any((hi1 < lo2) | (hi2 < lo1)), f"slabs {k1} and {k2} of one colour meet"
+    return same_colour
 
 
 def rebin_and_check(sim):
-    """Re-bin `sim` and check the binning; returns the slab axis."""
+    """Re-bin `sim` and check the binning; returns the slab axes, the widest first, and how many pairs of
+    slabs of one colour were checked apart."""
     s = sim.solver
     n = sim.n_active
     seen = sim.particles(("x", "v", "C", "F"))
@@ -35,21 +61,31 @@ def rebin_and_check(sim):
     assert s.n_binned[0] == n
     assert sorted(pid.tolist()) == list(range(n))  # the slots hold every active particle once
     assert start[0] == 0 and start[-1] == n and np.all(np.diff(start) >= 0)
-    axis = int(np.argmax(np.ptp(x, axis=0)))
+    slabs = s.scatter.slabs
+    span = np.ptp(x, axis=0)
+    axes = sorted(range(x.shape[1]), key=lambda d: (-span[d], d))[:slabs.axes]  # the widest (ties: the lower)
+    if s.scatter.cut[None] == 0:
+        axes[1:] = [-1] * (len(axes) - 1)  # only the widest cut
+    assert s.scatter.axis.to_numpy()[0].tolist() == axes
     dom = sim.domain
-    base = np.floor((x[:, axis] + dom.padding * dom.dx) / dom.dx - 0.5).astype(int)  # quadratic stencil
+    base = np.floor((x + dom.padding * dom.dx) / dom.dx - 0.5).astype(int)  # quadratic stencil
+    keys = np.zeros(n, int)
+    for a in axes:  # the widest axis's digit the most significant (an axis not cut: digit 0)
+        keys = keys * slabs.per_axis + (base[:, a] // slabs.width if a >= 0 else 0)
     order = s.order.to_numpy()[:n]
     assert sorted(order.tolist()) == list(range(n))
+    assert len(start) == slabs.n + 1
     for k in range(len(start) - 1):
         members = order[start[k]:start[k + 1]]  # the slots of slab k (moved: start[k], start[k] + 1, ...)
         assert np.all(np.diff(slot_before[pid[members]]) > 0)  # stable: in the order of the slots before
-        assert np.all(base[members] // s.scatter.width == k), f"slab {k} holds particles of other slabs"
+        assert np.all(keys[members] == k), f"slab {k} holds particles of other slabs"
+    pairs = check_colours(slabs, axes, base, keys)
     after = sim.particles(("x", "v", "C", "F"))
     for name, a in seen.items():  # a reader sees the same particles in the same order
         assert np.array_equal(a, after[name], equal_nan=True), name
     for name, a in static.items():
         assert np.array_equal(a, sim.static_particle_data()[name], equal_nan=True), name
-    return axis
+    return tuple(axes), pairs
 
 
 @pytest.fixture
@@ -67,15 +103,30 @@ def test_rebin_sorts_particles_into_slabs_along_the_widest_axis(move, unmoved_bu
             block((0.3, 0.4), (0.2, 0.2), (12, 12), Elastic(E=2e5), "drop")]
     sim = Simulation(Domain(dim=2, size=(1.0, 1.0), n_grid=64), wide)
     sim.solver.scatter.reorder_min[None] = 0 if move else KEEP
-    assert rebin_and_check(sim) == 0
+    assert rebin_and_check(sim)[0] == (0,)
     moved = not np.array_equal(sim.solver.pid.to_numpy()[:sim.n_active], np.arange(sim.n_active))
     assert moved == move
     tall = [block((0.05, 0.05), (0.2, 0.9), (12, 60), Elastic(E=1e5), "column")]
     sim = Simulation(Domain(dim=2, size=(1.0, 1.0), n_grid=64), tall)
     sim.solver.scatter.reorder_min[None] = 0 if move else KEEP
-    assert rebin_and_check(sim) == 1
+    assert rebin_and_check(sim)[0] == (1,)
     sim.advance(0.05)  # the particles moved; a fresh binning is again exact
-    assert rebin_and_check(sim) == 1
+    assert rebin_and_check(sim)[0] == (1,)
+
+
+def test_3d_bins_columns_across_the_two_widest_axes(unmoved_build):
+    """A compact 3D body spans few slabs along one axis (too few to share between threads): 3D cuts columns
+    across the two widest axes, in four colours."""
+    plate = [block((0.1, 0.1, 0.2), (0.7, 0.2, 0.5), (14, 4, 10), Elastic(E=1e5), "plate")]  # wide in x, then z
+    sim = Simulation(Domain(dim=3, size=(1.0, 1.0, 1.0), n_grid=24), plate)
+    assert sim.solver.scatter.slabs.n_colours == 4
+    axes, pairs = rebin_and_check(sim)
+    assert axes == (0, 2) and pairs > 10  # (7 x 5 columns: many of each colour)
+    sim.solver.scatter.reorder_min[None] = 0
+    sim.advance(0.04)  # falling and moved into slab order
+    assert rebin_and_check(sim)[0] == (0, 2)
+    sim.solver.scatter.cut[None] = 0  # slabs along the widest axis only (benchmarks/slab_columns.py)
+    assert rebin_and_check(sim)[0] == (0, -1)
 
 
 def test_moving_the_particles_changes_no_answer_beyond_round_off(unmoved_build):
