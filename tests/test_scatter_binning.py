@@ -8,7 +8,7 @@ are deterministic), with the state a reader sees, in particle order, unchanged b
 import numpy as np
 import pytest
 
-from engine import Domain, Elastic, Emitter, ParticleSet, Simulation, Water
+from engine import Domain, Elastic, Emitter, ParticleSet, Simulation, TimeStepping, Water
 
 KEEP = 2**31 - 1  # a reorder_min no pool reaches: the slots stay
 
@@ -117,11 +117,12 @@ def test_rebin_sorts_particles_into_slabs_along_the_widest_axis(move, unmoved_bu
 def test_3d_bins_columns_across_the_two_widest_axes(unmoved_build):
     """A compact 3D body spans few slabs along one axis (too few to share between threads): 3D cuts columns
     across the two widest axes, in four colours."""
-    plate = [block((0.1, 0.1, 0.2), (0.7, 0.2, 0.5), (14, 4, 10), Elastic(E=1e5), "plate")]  # wide in x, then z
-    sim = Simulation(Domain(dim=3, size=(1.0, 1.0, 1.0), n_grid=24), plate)
+    plate = [block((0.1, 0.1, 0.15), (0.8, 0.2, 0.7), (16, 4, 14), Elastic(E=1e4, nu=0.3), "plate")]  # x, then z
+    sim = Simulation(Domain(dim=3, size=(1.0, 1.0, 1.0), n_grid=16), plate,  # (test_engine_features' kernels)
+                     time=TimeStepping(fixed_dt=2e-3))
     assert sim.solver.scatter.slabs.n_colours == 4
     axes, pairs = rebin_and_check(sim)
-    assert axes == (0, 2) and pairs > 10  # (7 x 5 columns: many of each colour)
+    assert axes == (0, 2) and pairs > 10  # (4 x 4 columns: several of each colour)
     sim.solver.scatter.reorder_min[None] = 0
     sim.advance(0.04)  # falling and moved into slab order
     assert rebin_and_check(sim)[0] == (0, 2)
