@@ -23,9 +23,9 @@ import taichi as ti
 from . import runtime
 from .owned_rebin import OwnedRebin
 from .owned_schedule import OwnedSchedule
-from .slabs import Slabs, slab_budget, slab_width
+from .slabs import Slabs
 
-__all__ = ["REBIN_BLOCK", "REORDER_MIN", "Scatter", "scratch_rounds", "slab_budget", "slab_width"]
+__all__ = ["REBIN_BLOCK", "REORDER_MIN", "Scatter", "scratch_rounds"]
 
 REBIN_BLOCK = 256  # particles per task of the extent's pass
 

@@ -23,7 +23,8 @@ from .launch import fast
 from .material_dispatch import build_material_funcs
 from .materials import AUX_STATES, N_PARAMS
 from .readout import ParticleGather
-from .scatter import Scatter, slab_budget, slab_width
+from .scatter import Scatter
+from .slabs import slab_budget, slab_width
 from .structure import Sizes, Structure, bucket, bucketed
 from .substep import build_substep
 from .transfer import build_transfer
