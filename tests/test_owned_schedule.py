@@ -27,7 +27,8 @@ ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = """
 import json, sys
 import numpy as np
-if sys.argv[7] == "1":  # exact arithmetic: Taichi's fast math off (no contraction into fused multiply-adds)
+exact = sys.argv[7] == "1"
+if exact:  # exact arithmetic: Taichi's fast math off (no contraction into fused multiply-adds)
     import taichi as ti
     _init = ti.init
     ti.init = lambda **kw: _init(**dict(kw, fast_math=False))
@@ -41,9 +42,10 @@ def at(*corner):
     return lattice + np.array(corner + (0.35,) * (dim - 2))
 push = np.zeros_like(lattice)
 push[:, 0] = 1.5  # the jelly thrown sideways: it travels far enough for re-binnings (3 cells in 2D)
-objects = [ParticleSet("jelly", at(0.15, 0.5), Elastic(E=2e4), volume=0.25 ** dim, velocities=push),
-           ParticleSet("snow", at(0.6, 0.5), Snow(E=1.4e5), volume=0.25 ** dim),
-           ParticleSet("water", at(0.35, 0.15), Water(), volume=0.25 ** dim)]
+kinds = [Water()] * 3 if exact else [Elastic(E=2e4), Snow(E=1.4e5), Water()]  # (exact: one kind, to compile)
+objects = [ParticleSet("jelly", at(0.15, 0.5), kinds[0], volume=0.25 ** dim, velocities=push),
+           ParticleSet("snow", at(0.6, 0.5), kinds[1], volume=0.25 ** dim),
+           ParticleSet("water", at(0.35, 0.15), kinds[2], volume=0.25 ** dim)]
 if keep == "1":  # every re-binning sorts the index list and leaves the particles in their slots
     import engine.upload  # (the value every upload starts a solver from)
     engine.upload.REORDER_MIN = 2**31 - 1
@@ -147,7 +149,9 @@ def test_unpinned_threads_and_runs_nobody_owns_change_nothing():
 def test_every_3d_schedule_adds_in_the_colours_order():
     """3D's four colours of columns (engine.slabs) run as four phases on the owned schedule, as two loops of
     major slabs on the pool's, and in one loop at one thread: each node's sum is added in the same order in
-    all three, so with exact arithmetic (fast math off, see the docstring) the bits are the same."""
+    all three, so with exact arithmetic (fast math off, see the docstring) the bits are the same. (Three
+    water bodies: the order of sums is the material's business nowhere, and one kind compiles in a third
+    of the time.)"""
     one = run(1, dim=3, exact=True)
     pool = run(2, dim=3, pin=False, exact=True)
     owned = run(2, dim=3, exact=True)
