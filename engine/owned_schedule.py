@@ -33,7 +33,8 @@ pool thread from a halt every substep; 16 substeps a launch against one, alterna
 Which thread does a slab or a block changes nothing in the sums: each slab is scattered serially in its
 order and the colours one after the other, as with the pool's own schedule, so the results are the same to
 the bit. Claims carry the substep's generation number, so nothing is cleared between substeps, and a thread
-still in an older substep (it read the generation, then was held up) claims nothing of a newer one.
+still in an older substep (it read the generation, then was held up) claims nothing of a newer one: every
+slab of every phase is claimed or, with nothing to do, marked in every generation.
 """
 
 import taichi as ti
@@ -108,25 +109,36 @@ class OwnedSchedule:
             return (r0 < r1).all()
 
         @ti.func
-        def skip_empty(update: ti.template()):
-            """Count the substep's slabs with nothing to do (P2G's without particles, or the grid update's
+        def skip_empty(update: ti.template(), g):
+            """Count generation g's slabs with nothing to do (P2G's without particles, or the grid update's
             without nodes of the box) as done, each in its phase, before any thread can begin the phase
             (serial: in a prologue or, for the grid update with the stress pass, its fold): no thread claims
-            them (4 colours of columns scan many empty slabs in 3D)."""
+            them (4 colours of columns scan many empty slabs in 3D). Each is marked claimed in g, so that
+            every slab of every phase is claimed or marked in every generation: a thread still in an older
+            one then takes nothing, even a slab that the new box or runs have given work (unmarked, one
+            held up in the grid update would update, into the next substep's grid, the nodes the box had
+            gained)."""
+            skipped = 0
             for sl in range(n_slabs):
                 if ti.static(update):
                     if not has_nodes(sl):
-                        ti.atomic_add(total[UPDATE, 0], 1)
+                        ti.atomic_max(claim_f[UPDATE, sl, 0], g)
+                        skipped += 1
                 elif not has_particles(sl):
-                    ti.atomic_add(total[slabs.colour(sl), 0], 1)
+                    c = slabs.colour(sl)
+                    ti.atomic_max(claim_f[c, sl, 0], g)
+                    ti.atomic_add(total[c, 0], 1)
+            if ti.static(update):
+                ti.atomic_add(total[UPDATE, 0], skipped)
 
         @ti.func
         def plan():
             """Runs of slabs with about 1/T of the particles each, and the empty slabs counted done (serial:
             in a prologue, the box set)."""
-            skip_empty(False)
+            g = gen[None] + 1  # the generation that publish() or between's caller is about to begin
+            skip_empty(False, g)
             if ti.static(not with_stress):  # (the stress pass finds the box, then counts them)
-                skip_empty(True)
+                skip_empty(True, g)
             T = n_threads[None]
             total_n = slab_start[0, n_slabs]
             split[0] = 0
@@ -240,7 +252,7 @@ class OwnedSchedule:
                         wait(mine, STRESS, k * n)
                         if once(0, g):
                             fold_stress()
-                            skip_empty(True)
+                            skip_empty(True, g)
                             ti.atomic_max(published[0], g)
                         polls = ti.i64(0)
                         while ti.atomic_add(published[0], 0) < g:

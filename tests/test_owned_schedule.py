@@ -72,6 +72,12 @@ if owned is not None and runs:  # more runs of slabs than pool threads from here
 frames += list(sim.frames(0.08, 100.0))
 x = sim.particles(("x", "v"))
 slab_order = sim.solver.scatter.order.to_numpy()[:sim.n_active]
+marked = None
+if owned is not None:  # every slab of every phase claimed or marked in the last generation (none left to a
+    claim, last = owned.claim.to_numpy()[:, :, 0], int(owned.gen[None])  # thread held up in an older one)
+    marked = bool((claim[:-1].max(axis=0) == last).all() and (claim[-1] == last).all())
+    empty = owned.sc.slab_start.to_numpy()[0]
+    empty = int((empty[1:owned.sc.n_slabs + 1] == empty[:owned.sc.n_slabs]).sum())
 stats = [[f.time, f.stats.substeps, f.stats.dt_min, f.stats.dt_max, f.stats.cfl_wave, f.stats.cfl_advective]
          for f in frames[1:]]
 print(json.dumps({"x": x["x"][:sim.n_active].tolist(), "v": x["v"][:sim.n_active].tolist(),
@@ -79,7 +85,8 @@ print(json.dumps({"x": x["x"][:sim.n_active].tolist(), "v": x["v"][:sim.n_active
                   "stats": stats, "t": sim.t, "steps": sim.step_count, "launches": launches[0],
                   "rebins": rebins[0],
                   "pinned": runtime.info()["pinned_cpus"],
-                  "moved": bool((slab_order == np.arange(sim.n_active)).all())}))
+                  "moved": bool((slab_order == np.arange(sim.n_active)).all()), "marked": marked,
+                  "empty": empty if owned is not None else None}))
 """
 
 
@@ -128,6 +135,10 @@ def test_two_pinned_threads_on_their_own_slabs_give_one_threads_bits(dim, bounda
     assert one["launches"] == one["steps"]  # one thread: a launch per substep, dt from the host
     if two["owned"]:  # several substeps a launch, with dt, the re-binning test and the record on the device
         assert two["launches"] < two["steps"] / 4 and two["rebins"] == one["rebins"]
+        # every slab claimed or marked in every generation, the empty ones too (this scene leaves some):
+        # a thread held up in an older substep takes nothing of the newer one's (unmarked, one held up in
+        # the grid update updated the nodes the next box gained: a batch test's alone run, 1 in ~20 runs)
+        assert two["marked"] and two["empty"] > 0
         assert two["rebins"] > 0  # launches ended for re-binnings
         planned = run(2, dim=dim, boundary=boundary, one_a_launch=True)  # the host's plan of every substep
         assert planned["launches"] == planned["steps"]
