@@ -15,15 +15,15 @@ owns a contiguous run of slabs holding about 1/T of the particles (planned each 
 slab counts) and works on its own particles and nodes in every phase: (the stress pass: its particles, in
 blocks), P2G's colours (its slabs of each: two in 2D, four in 3D's columns, engine.slabs), the grid update
 (the node rows of its slabs), G2P (its particles, in slab order, in blocks). Slabs with nothing to do in a
-phase (no particles, no nodes of the box) are counted done before it begins. (Image walls and emitters keep
-the pool's schedule: their folds in this loop doubled its compile time.) A thread done with its own work takes
-what the others have not begun (a slab, or a block of particles), so a late or slow thread holds no phase up;
-a thread that finds a phase's work all taken waits until all of it is done (a count of finished units since
-the launch began), then goes on to the next. What is serial between two phases (the stress pass's fold of the
-box) or two substeps (the maxima, the clock, the next substep's box and runs) is done by the first thread
-there while the others wait for it. A thread that never comes (a kernel compiled where the pool was smaller)
-leaves its work to the others: nothing waits for a thread, only for work or a section that a running thread
-holds.
+phase (no particles, no nodes of the box) are counted done, and marked claimed, before it begins. (Image walls
+and emitters keep the pool's schedule: their folds in this loop doubled its compile time.) A thread done with
+its own work takes what the others have not begun (a slab, or a block of particles), so a late or slow thread
+holds no phase up; a thread that finds a phase's work all taken waits until all of it is done (a count of
+finished units since the launch began), then goes on to the next. What is serial between two phases (the
+stress pass's fold of the box) or two substeps (the maxima, the clock, the next substep's box and runs) is
+done by the first thread there while the others wait for it. A thread that never comes (a kernel compiled
+where the pool was smaller) leaves its work to the others: nothing waits for a thread, only for work or a
+section that a running thread holds.
 
 Between substeps the threads wait busily inside the loop rather than in the pool: on a virtual machine
 that halts an idle vCPU at once (cpuidle haltpoll with no poll time), one launch per substep woke each
