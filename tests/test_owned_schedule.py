@@ -137,7 +137,7 @@ def test_two_pinned_threads_on_their_own_slabs_give_one_threads_bits(dim, bounda
         assert two["launches"] < two["steps"] / 4 and two["rebins"] == one["rebins"]
         # every slab claimed or marked in every generation, the empty ones too (this scene leaves some):
         # a thread held up in an older substep takes nothing of the newer one's (unmarked, one held up in
-        # the grid update updated the nodes the next box gained: a batch test's alone run, 1 in ~20 runs)
+        # the grid update updated the nodes the next box gained: a batch test's alone run, 1 in ~25 runs)
         assert two["marked"] and two["empty"] > 0
         assert two["rebins"] > 0  # launches ended for re-binnings
         planned = run(2, dim=dim, boundary=boundary, one_a_launch=True)  # the host's plan of every substep

@@ -1,13 +1,13 @@
 """The owned schedule (engine.owned_schedule) with its threads preempted at random: the bits of one thread.
 
-Two pinned threads share every substep's phases; a thread the host takes off its core mid-phase comes back
-in an older substep than the other's. Whatever it then does must change nothing: here CPU hogs (one per
-core, bursts of 0.5-4 ms with short sleeps) preempt the threads at random points while the same scene runs
-again and again at two threads, each run against one thread's bits in the same process (the owned
-schedule's thread count is a field: the same kernels either way). A falling block changes its grid box
-from substep to substep (the slabs with nodes of the box come and go); the 3D cube runs the stress pass
-and its fold, with Taichi's fast math off so that one thread and two give the same bits (see
-test_owned_schedule's docstring).
+Two pinned threads share every substep's phases; a thread the host takes off its core mid-phase comes back in
+an older substep than the other's. Whatever it then does must change nothing: here two CPU hogs (as many as
+the pinned threads; bursts of 0.5-4 ms with short sleeps) preempt the threads at random points while the same
+scene runs again and again at two threads, each run against one thread's bits in the same process (the owned
+schedule's thread count is a field: the same kernels either way). A falling block changes its grid box from
+substep to substep (the slabs with nodes of the box come and go); the 3D cube runs the stress pass and its
+fold, with Taichi's fast math off so that one thread and two give the same bits (see test_owned_schedule's
+docstring).
 
 Before the skipped slabs were marked with their generation, a thread held up in a grid update updated,
 into the next substep's grid, the nodes that the next box had gained: 6 of 2,000 runs of the 2D block
