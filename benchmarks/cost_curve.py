@@ -99,8 +99,8 @@ def figure(results: dict, path: str, names: dict) -> None:
         if not pts:
             continue
         rate = [p["rate"] for p in pts]
-        spread = [[r - p.get("rate_range", [r, r])[0] for r, p in zip(rate, pts, strict=True)],
-                  [p.get("rate_range", [r, r])[1] - r for r, p in zip(rate, pts, strict=True)]]
+        spread = [[r - p["rate_range"][0] for r, p in zip(rate, pts, strict=True)],
+                  [p["rate_range"][1] - r for r, p in zip(rate, pts, strict=True)]]
         ax.errorbar([p["n"] for p in pts], rate, yerr=spread, capsize=3, color=colours[(dim, threads)],
                     marker="o" if side == "engine" else "s", linestyle="-" if side == "engine" else "--",
                     label=f"{dim}D, {threads} thread{'s' * (threads > 1)}, {names[side]} "
