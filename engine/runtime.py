@@ -9,6 +9,11 @@ from pathlib import Path
 import taichi as ti
 
 _STATE: dict = {}
+# the threads ti.init started (where the pool's are) and how many more tries engine.cpu_pool gets at them
+_POOL: dict = {"started": set(), "tries_left": 0}
+# where init could not tell the pool's threads apart (a host that stole a vCPU during every rendezvous: 1 in
+# 21 two-thread processes of one throughput run, 2026-12-24), each solver built tries again, this often at most
+PIN_RETRIES = 3
 # Taichi guards its offline kernel cache with a lock file that it creates and deletes; a process killed
 # while holding it (SIGKILL, out of memory) leaves the file behind, and from then on every process fails to
 # take the lock, silently skips the cache and compiles every kernel again (~7 s per process on 2 cores).
@@ -106,8 +111,21 @@ def init(arch: str = "cpu", threads: int | None = None, precision: str = "f32", 
     if arch == "cpu":
         impl_runtime().prog.config().cpu_max_num_threads = CACHE_THREADS
         if _STATE["threads"] > 1 and os.environ.get("MPM_PIN_THREADS", "1") != "0":
+            _POOL.update(started=started, tries_left=PIN_RETRIES)
             _STATE["pinned_cpus"] = cpu_pool.pin_pool_threads(_STATE["threads"], started)
     return dict(_STATE)
+
+
+def ensure_pinned() -> list[int]:
+    """The cores the pool's threads are bound to ([]: not pinned), trying again where init could not tell
+    the pool's threads apart: a solver built then gets the owned schedule (engine.owned_schedule) rather
+    than the pool's, which gains about 1.35x from a second thread where the owned one gains 1.6-1.9x."""
+    if not _STATE.get("pinned_cpus") and _POOL["tries_left"] > 0:
+        from engine import cpu_pool
+
+        _POOL["tries_left"] -= 1
+        _STATE["pinned_cpus"] = cpu_pool.pin_pool_threads(_STATE["threads"], _POOL["started"])
+    return list(_STATE.get("pinned_cpus") or [])
 
 
 def impl_runtime():

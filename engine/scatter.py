@@ -72,7 +72,7 @@ class Scatter:
         # emitted particles join the slabs later; image walls' folds in that loop doubled its compile time,
         # 9.6 -> 19.7 s; unpinned threads keep the pool's schedule, which sleeps where this one waits busily)
         owned = (W == 1 and not s.serial and not s.st.emitters and not s.st.wall_images
-                 and bool(runtime.info().get("pinned_cpus")))
+                 and bool(runtime.ensure_pinned()))
         self.owned = OwnedSchedule(s, self, runtime.info()["threads"]) if owned else None
 
     def _scratch(self, fields) -> list:

@@ -1,4 +1,5 @@
-"""The Taichi runtime's start-up: a kernel-cache lock left behind by a killed process is cleared."""
+"""The Taichi runtime's start-up: a kernel-cache lock left behind by a killed process is cleared; the pool's
+threads are found and pinned, at init or, where init could not tell them apart, when a solver is built."""
 
 import os
 import time
@@ -59,3 +60,75 @@ def test_pool_threads_are_those_that_stand_out_in_two_rendezvous_in_a_row(monkey
     assert rounds(pool, pool, pool, pool, give_up_at=(1,)) == ([1, 2], 4)  # a round a task gave up in is void
     assert rounds(*[pool, other] * cpu_pool.ROUNDS) == ([], cpu_pool.ROUNDS)  # never the same pair twice running
     assert rounds(*[noisy] * cpu_pool.ROUNDS) == ([], cpu_pool.ROUNDS)
+
+
+def test_a_pool_not_told_apart_at_init_is_tried_again_when_a_solver_is_built(monkeypatch):
+    """runtime.ensure_pinned: where init left the pool unpinned, each call tries engine.cpu_pool again, at
+    most PIN_RETRIES times in a process, and keeps the cores once found; a pinned pool is not tried again."""
+    from engine import cpu_pool
+
+    outcomes = [[], [], [0, 1]]  # two more rendezvous that cannot tell the threads apart, then found
+    calls = []
+
+    def pin(n, started):
+        calls.append((n, frozenset(started)))
+        return outcomes[len(calls) - 1] if len(calls) <= len(outcomes) else [0, 1]
+
+    monkeypatch.setattr(cpu_pool, "pin_pool_threads", pin)
+    monkeypatch.setattr(runtime, "_STATE", {"arch": "cpu", "threads": 2, "pinned_cpus": []})
+    monkeypatch.setattr(runtime, "_POOL", {"started": {7, 8, 9}, "tries_left": runtime.PIN_RETRIES})
+    assert runtime.ensure_pinned() == []
+    assert runtime.ensure_pinned() == []
+    assert runtime.ensure_pinned() == [0, 1]
+    assert calls == [(2, frozenset({7, 8, 9}))] * 3
+    assert runtime.ensure_pinned() == [0, 1] and len(calls) == 3  # pinned: not tried again
+    assert runtime.info()["pinned_cpus"] == [0, 1]
+
+    calls.clear()
+    outcomes[:] = [[]] * 10
+    monkeypatch.setattr(runtime, "_STATE", {"arch": "cpu", "threads": 2, "pinned_cpus": []})
+    monkeypatch.setattr(runtime, "_POOL", {"started": {7, 8}, "tries_left": runtime.PIN_RETRIES})
+    for _ in range(runtime.PIN_RETRIES + 2):
+        assert runtime.ensure_pinned() == []
+    assert len(calls) == runtime.PIN_RETRIES  # never found: tried PIN_RETRIES times, then left to the pool
+
+    calls.clear()  # one thread, or MPM_PIN_THREADS=0: init leaves no tries, so nothing is tried
+    monkeypatch.setattr(runtime, "_STATE", {"arch": "cpu", "threads": 1, "pinned_cpus": []})
+    monkeypatch.setattr(runtime, "_POOL", {"started": set(), "tries_left": 0})
+    assert runtime.ensure_pinned() == [] and calls == []
+
+
+def test_a_solver_built_after_an_unpinned_init_runs_on_the_owned_schedule():
+    """The wiring: init's rendezvous made to fail (as under a host's steal), the first solver built pins the
+    pool and gets the owned schedule (engine.owned_schedule) rather than the pool's."""
+    import subprocess
+    import sys
+
+    import pytest
+
+    if len(os.sched_getaffinity(0)) < 2:
+        pytest.skip("needs two cores to pin two threads")
+    script = """
+import json
+import numpy as np
+from engine import cpu_pool, runtime, Domain, ParticleSet, Simulation, Water
+real = cpu_pool.find_pool_threads
+cpu_pool.find_pool_threads = lambda n, started: []
+runtime.init(threads=2)
+at_init = runtime.info()["pinned_cpus"]
+cpu_pool.find_pool_threads = real
+g = (np.arange(8) + 0.5) / 8 * 0.25
+x = np.stack([a.ravel() for a in np.meshgrid(g, g, indexing="ij")], axis=1) + 0.3
+sim = Simulation(Domain(dim=2, size=(1.0, 1.0), n_grid=32), [ParticleSet("w", x, Water(), volume=0.0625)],
+                 threads=2)
+print(json.dumps({"at_init": at_init, "now": runtime.info()["pinned_cpus"],
+                  "owned": sim.solver.scatter.owned is not None}))
+"""
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    out = subprocess.run([sys.executable, "-c", script], cwd=root, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    import json
+
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    assert got["at_init"] == []
+    assert len(got["now"]) == 2 and got["owned"], got
