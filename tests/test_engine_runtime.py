@@ -1,8 +1,13 @@
 """The Taichi runtime's start-up: a kernel-cache lock left behind by a killed process is cleared; the pool's
 threads are found and pinned, at init or, where init could not tell them apart, when a solver is built."""
 
+import json
 import os
+import subprocess
+import sys
 import time
+
+import pytest
 
 from engine import runtime
 
@@ -101,11 +106,6 @@ def test_a_pool_not_told_apart_at_init_is_tried_again_when_a_solver_is_built(mon
 def test_a_solver_built_after_an_unpinned_init_runs_on_the_owned_schedule():
     """The wiring: init's rendezvous made to fail (as under a host's steal), the first solver built pins the
     pool and gets the owned schedule (engine.owned_schedule) rather than the pool's."""
-    import subprocess
-    import sys
-
-    import pytest
-
     if len(os.sched_getaffinity(0)) < 2:
         pytest.skip("needs two cores to pin two threads")
     script = """
@@ -127,8 +127,6 @@ print(json.dumps({"at_init": at_init, "now": runtime.info()["pinned_cpus"],
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     out = subprocess.run([sys.executable, "-c", script], cwd=root, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]
-    import json
-
     got = json.loads(out.stdout.strip().splitlines()[-1])
     assert got["at_init"] == []
     assert len(got["now"]) == 2 and got["owned"], got
