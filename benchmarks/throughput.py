@@ -11,8 +11,12 @@ median of the repeats is reported. Rows:
 - cube:   a compact 3D body (0.25 m fixed-corotated cube, E = 1e5 Pa, 15,625 particles, 64^3 grid,
           fixed dt 2e-4 s, f32; the scene shared with the Genesis comparison); engine only
 
-Metric: particle-substeps per second (taichi_benchmark's). Per row and thread count the table gives the
-rates (medians of the repeats); the engine's speed-up over its own 1-thread rate (the median of each
+Metric: particle-substeps per second (taichi_benchmark's). Each run (a process) times up to --windows windows
+of the same substeps, each from the scene's start (the engine's next Simulation reuses its warm solver; the
+example's own reset), and its rate is the fastest window's, as timeit takes the fastest of its repeats: the
+host's speed moves in steps of seconds that its steal count does not show (best_window). `first` is the
+speed-up from each run's first window alone, the statistic of the earlier sessions. Per row and thread count
+the table gives the rates (medians of the repeats); the engine's speed-up over its own 1-thread rate (the median of each
 repeat's pair: the thread counts and sides run in turn within a repeat, so a drift in the machine's speed
 hits them alike); `machine`, the machine's own scaling to the most threads, measured once per repeat just
 before its runs (benchmarks/core_scaling.py: n processes that share nothing against one alone; the ceiling
@@ -34,6 +38,7 @@ apart; the pool's own schedule then runs, at about 1.35x over one thread) says h
     python benchmarks/throughput.py                                   # every row, 1 and 2 threads, 3 repeats
     python benchmarks/throughput.py --rows cube 3d --threads 1 2 4 --repeats 5
     python benchmarks/throughput.py --engine-only --baseline /path/to/other/checkout   # before/after
+    python benchmarks/throughput.py --windows 1                       # one window a run, as before
 """
 
 from __future__ import annotations
@@ -65,7 +70,7 @@ def example_source(name: str) -> str:
 
 
 # ---------------------------------------------------------------- reference (Taichi's example)
-def run_reference(row: str, threads: int, substeps: int) -> dict:
+def run_reference(row: str, threads: int, substeps: int, windows: int = 1, budget: float = 0.0) -> dict:
     spec = ROWS[row]
     src = example_source(spec["example"])
     src = src.replace("ti.init(arch=ti.gpu)", f"ti.init(arch=ti.cpu, cpu_max_num_threads={threads})")
@@ -82,23 +87,29 @@ def run_reference(row: str, threads: int, substeps: int) -> dict:
     path.write_text(src)
     ns = runpy.run_path(str(path), run_name="reference")
     ti = ns["ti"]
+    n = ns["n_particles"]
     if spec["example"] == "mpm128.py":
-        ns["reset"]()
         ns["gravity"][None] = [0, -1]
-        if row == "water":
-            ns["material"].fill(0)
-        n = ns["n_particles"]
-    else:
-        ns["init"]()
-        n = ns["n_particles"]
-    for _ in range(20):
-        ns["substep"]()
-    ti.sync()
-    steal0, t0, c0 = host_steal(), time.perf_counter(), time.process_time()
-    for _ in range(substeps):
-        ns["substep"]()
-    ti.sync()
-    return timed(n, substeps, t0, c0, steal0)
+
+    def window() -> dict:
+        if spec["example"] == "mpm128.py":
+            ns["reset"]()  # positions, velocities, deformation: the example's own reset
+            if row == "water":
+                ns["material"].fill(0)
+        else:
+            ns["init"]()  # positions and J; velocities and affine fields as at the example's start
+            ns["F_v"].fill(0)
+            ns["F_C"].fill(0)
+        for _ in range(20):
+            ns["substep"]()
+        ti.sync()
+        steal0, t0, c0 = host_steal(), time.perf_counter(), time.process_time()
+        for _ in range(substeps):
+            ns["substep"]()
+        ti.sync()
+        return timed(n, substeps, t0, c0, steal0)
+
+    return best_window(window, windows, budget)
 
 
 def host_steal() -> tuple[int, int] | None:
@@ -121,6 +132,29 @@ def timed(n: int, substeps: int, t0: float, c0: float, steal0: tuple[int, int] |
     if steal1:
         out["steal"] = (steal1[0] - steal0[0]) / max(steal1[1] - steal0[1], 1)
     return out
+
+
+def best_window(window, windows: int, budget: float) -> dict:
+    """The fastest of up to `windows` runs of window() (each from the scene's start: the same substeps timed)
+    whose host steal is within --max-steal (any, if none is), with the first and all windows' rates beside it;
+    no window begins once `budget` seconds have gone on them (at least one runs).
+
+    Python's timeit takes the fastest of its repeats for the same reason: a slower one is the machine's doing.
+    On this project's 2-core guest the host's speed moves in steps that last seconds, unseen in its steal
+    count: one process of mixed at 2 threads ran 25 windows in plateaus of 14.7, 21-23 and 27.5e6
+    particle-substeps/s, each some seconds long, and arithmetic pinned to each vCPU at once ran 157 on one and
+    250 on the other (docs/benchmarks.md, twenty-fourth session). A single window draws one of those steps; a
+    2-thread window needs both vCPUs fast and a 1-thread window one, so single windows' 2 / 1 thread speed-ups
+    measured the host's steps as much as the engine."""
+    runs, t0 = [], time.perf_counter()
+    while len(runs) < max(1, windows) and (not runs or time.perf_counter() - t0 < budget):
+        runs.append(window())
+    calm = [r for r in runs if (r.get("steal") or 0.0) <= MAX_STEAL[0]] or runs
+    best = max(calm, key=lambda r: r["rate"])
+    return dict(best, first_rate=runs[0]["rate"], window_rates=[r["rate"] for r in runs])
+
+
+MAX_STEAL = [0.05]  # --max-steal, as the workers see it
 
 
 # ---------------------------------------------------------------- this engine
@@ -190,23 +224,54 @@ def engine_simulation(row: str, threads: int):
                       gravity=gravity, mass_model=mass_model, threads=threads), dt
 
 
-def run_engine(row: str, threads: int, substeps: int) -> dict:
-    sim, dt = engine_simulation(row, threads)
-    sim.advance(dt)
+def run_engine(row: str, threads: int, substeps: int, windows: int = 1, budget: float = 0.0,
+               rounds: int = 0) -> dict:
+    """The engine's rate over `substeps` after 21, the best of `windows` (best_window); at more than one thread
+    with the owned schedule, also `rounds` of in-process windows (in_process)."""
     import taichi as ti
 
-    ti.sync()
-    startup = time.perf_counter() - START
-    sim.advance(20 * dt)
-    ti.sync()
-    steps0 = sim.step_count
-    steal0, t0, c0 = host_steal(), time.perf_counter(), time.process_time()
-    sim.advance(sim.t + substeps * dt)
-    ti.sync()
-    scatter = getattr(sim.solver, "scatter", None)
+    state = {}
+
+    def window(owned_threads: int | None = None) -> dict:
+        sim, dt = engine_simulation(row, threads)  # the second and later: the same solver, warm (its cache)
+        owned = getattr(getattr(sim.solver, "scatter", None), "owned", None)
+        if owned is not None:  # the owned schedule's thread count (a field: the same compiled kernels)
+            owned.n_threads[None] = owned_threads or threads
+        sim.advance(dt)
+        ti.sync()
+        state.setdefault("startup", time.perf_counter() - START)
+        sim.advance(20 * dt)
+        ti.sync()
+        steps0 = sim.step_count
+        steal0, t0, c0 = host_steal(), time.perf_counter(), time.process_time()
+        sim.advance(sim.t + substeps * dt)
+        ti.sync()
+        out = timed(sim.n_active, sim.step_count - steps0, t0, c0, steal0)
+        state["sim"], state["owned"] = sim, owned
+        return out
+
+    out = best_window(window, windows, budget)
     schedule = ("serial" if threads == 1 else
-                "owned" if getattr(scatter, "owned", None) is not None else "pool")  # pool: threads not pinned
-    return dict(timed(sim.n_active, sim.step_count - steps0, t0, c0, steal0), startup=startup, schedule=schedule)
+                "owned" if state["owned"] is not None else "pool")  # pool: threads not pinned
+    out = dict(out, startup=state["startup"], schedule=schedule)
+    if rounds and threads > 1 and state["owned"] is not None:
+        out["in_process"] = in_process(window, threads, rounds, budget)
+    return out
+
+
+def in_process(window, threads: int, rounds: int, budget: float) -> list[float]:
+    """Rounds of four windows in one process, at 1, T, T and 1 threads of the owned schedule (its thread count
+    is a field, so the same compiled kernels, pinned threads and particles; the bits are the same whichever
+    count, tests/test_thread_counts.py): per round, the T-thread windows' rate over the 1-thread windows'.
+    A round takes about a second of a small row, inside one of the host's steps (best_window) rather than
+    across two, as a pair of processes a few seconds apart can be. At one thread the owned schedule runs as
+    fast as the serial build (docs/benchmarks.md, twenty-third session). Rounds stop once `budget` x 2
+    seconds have gone on them (at least one)."""
+    ratios, t0 = [], time.perf_counter()
+    while len(ratios) < rounds and (not ratios or time.perf_counter() - t0 < 2 * budget):
+        one, many, many2, one2 = window(1), window(threads), window(threads), window(1)
+        ratios.append((many["rate"] + many2["rate"]) / (one["rate"] + one2["rate"]))
+    return ratios
 
 
 # ---------------------------------------------------------------- driver
@@ -231,11 +296,20 @@ def measure_unstolen(kind: str, row: str, threads: int, substeps: int, max_steal
     return dict(out, retries=k)
 
 
-def measure(kind: str, row: str, threads: int, substeps: int, tree: str | None = None) -> dict:
+WINDOWS = {"windows": 5, "budget": 3.0, "rounds": 3}  # each worker's windows (--windows, --window-budget,
+# --rounds)
+
+
+def worker_cmd(kind: str, row: str, threads: int, substeps: int, tree: str | None = None) -> list[str]:
     tree = str(Path(tree or Path(__file__).resolve().parents[1]).resolve())  # default: this checkout
-    cmd = [sys.executable, __file__, "--worker", kind, "--row", row, "--threads", str(threads),
-           "--substeps", str(substeps), "--tree", tree]
-    out = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    return [sys.executable, __file__, "--worker", kind, "--row", row, "--threads", str(threads),
+            "--substeps", str(substeps), "--tree", tree, "--windows", str(WINDOWS["windows"]),
+            "--window-budget", str(WINDOWS["budget"]), "--rounds", str(WINDOWS["rounds"]),
+            "--max-steal", str(MAX_STEAL[0])]
+
+
+def measure(kind: str, row: str, threads: int, substeps: int, tree: str | None = None) -> dict:
+    out = subprocess.run(worker_cmd(kind, row, threads, substeps, tree), capture_output=True, text=True, check=False)
     if out.returncode != 0:
         raise RuntimeError(f"{kind} {row} failed:\n{out.stderr[-2000:]}")
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -279,15 +353,27 @@ def main(argv=None) -> int:
                          "CPUs' time in its window (default 0.05)")
     ap.add_argument("--baseline", metavar="CHECKOUT", help="also time the engine of another checkout "
                     "(e.g. a git worktree of main), alternating, and report new / baseline")
+    ap.add_argument("--windows", type=int, default=5, help="timed windows per run, each from the scene's start; "
+                    "the fastest counts (default 5; 1: a run's single window, as before the twenty-fourth session)")
+    ap.add_argument("--window-budget", type=float, default=3.0, metavar="S",
+                    help="no further window begins once a run's windows have taken S seconds (default 3)")
+    ap.add_argument("--rounds", type=int, default=3, help="in-process rounds (windows at 1, T, T, 1 threads) in "
+                    "each engine run at T > 1 threads: the `in proc.` speed-up (default 3; 0: none)")
     ap.add_argument("--worker", choices=["reference", "engine"], help=argparse.SUPPRESS)
     ap.add_argument("--row", choices=list(ROWS), help=argparse.SUPPRESS)
     ap.add_argument("--tree", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    WINDOWS.update(windows=args.windows, budget=args.window_budget, rounds=args.rounds)
+    MAX_STEAL[0] = args.max_steal
     if args.worker:
         if args.tree:
             use_checkout(args.tree)
-        fn = run_reference if args.worker == "reference" else run_engine
-        print(json.dumps(fn(args.row, args.threads[0], args.substeps)))
+        if args.worker == "reference":
+            out = run_reference(args.row, args.threads[0], args.substeps, args.windows, args.window_budget)
+        else:
+            out = run_engine(args.row, args.threads[0], args.substeps, args.windows, args.window_budget,
+                             args.rounds)
+        print(json.dumps(out))
         return 0
     load_before = os.getloadavg()
     print(f"load average before: {load_before[0]:.2f} {load_before[1]:.2f} {load_before[2]:.2f}  "
@@ -296,7 +382,8 @@ def main(argv=None) -> int:
     if idle:
         print(f"cpuidle: {idle}")
     print(f"{'row':<9} {'threads':>7} {'particles':>9} {'taichi':>10} {'engine':>10} {'ratio':>6} "
-          f"{'speedup':>7} {'machine':>7} {'spread':>7} {'cpu/wall':>8} {'steal':>6} {'startup':>7}"
+          f"{'speedup':>7} {'machine':>7} {'first':>6} {'in proc.':>8} {'spread':>7} {'cpu/wall':>8} {'steal':>6} "
+          f"{'startup':>7}"
           + (f" {'baseline':>10} {'new/base':>8}" if args.baseline else ""))
     results, most = [], max(args.threads)
     for row in args.rows:
@@ -323,10 +410,19 @@ def main(argv=None) -> int:
             rates = [r["rate"] for r in ours]
             spread = (max(rates) - min(rates)) / r_ours  # of the engine's repeats, over their median
             cores = statistics.median(machine) if machine and threads == most else None
+            # in one process: the median of every run's rounds (in_process)
+            rounds = [x for r in ours for x in r.get("in_process", [])]
+            in_proc = statistics.median(rounds) if rounds else None
+            # the same from each run's first window alone (the statistic before the twenty-fourth session)
+            first = (statistics.median(a["first_rate"] / b["first_rate"] for a, b in zip(ours, one, strict=True))
+                     if one else None)
             res = {"row": row, "threads": threads, "particles": ours[0]["n"], "reference_rate": r_ref,
                    "engine_rate": r_ours, "ratio": r_ours / r_ref if r_ref else None, "speedup_vs_1": speedup,
                    "engine_spread": spread, "engine_rates": rates, "machine_scaling": cores,
                    "machine_scalings": machine if threads == most else [],
+                   "speedup_first_window": first, "speedup_in_process": in_proc, "in_process_rounds": rounds,
+                   "engine_window_rates": [r["window_rates"] for r in ours],
+                   "reference_window_rates": [r["window_rates"] for r in ref],
                    "engine_cpu_wall": median(ours, "cpu_wall"), "reference_cpu_wall": median(ref, "cpu_wall"),
                    "engine_steal": median([r for r in ours if "steal" in r], "steal"),
                    "startup_s": median(ours, "startup"), "baseline_rate": r_base,
@@ -336,7 +432,7 @@ def main(argv=None) -> int:
             results.append(res)
             line = (f"{row:<9} {threads:>7} {ours[0]['n']:>9} {fmt(r_ref):>10} {fmt(r_ours):>10} "
                     f"{fmt(res['ratio'], '.2f'):>6} {fmt(speedup, '.2f'):>7} {fmt(cores, '.2f'):>7} "
-                    f"{100 * spread:>5.0f} % "
+                    f"{fmt(first, '.2f'):>6} {fmt(in_proc, '.2f'):>8} {100 * spread:>5.0f} % "
                     f"{fmt(res['engine_cpu_wall'], '.2f'):>8} "
                     f"{fmt(None if res['engine_steal'] is None else 100 * res['engine_steal'], '.1f'):>4} % "
                     f"{fmt(res['startup_s'], '.1f'):>7}")
