@@ -70,7 +70,8 @@ def example_source(name: str) -> str:
 
 
 # ---------------------------------------------------------------- reference (Taichi's example)
-def run_reference(row: str, threads: int, substeps: int, windows: int = 1, budget: float = 0.0) -> dict:
+def run_reference(row: str, threads: int, substeps: int, windows: int = 1, budget: float = 0.0,
+                  max_steal: float = 1.0) -> dict:
     spec = ROWS[row]
     src = example_source(spec["example"])
     src = src.replace("ti.init(arch=ti.gpu)", f"ti.init(arch=ti.cpu, cpu_max_num_threads={threads})")
@@ -109,7 +110,7 @@ def run_reference(row: str, threads: int, substeps: int, windows: int = 1, budge
         ti.sync()
         return timed(n, substeps, t0, c0, steal0)
 
-    return best_window(window, windows, budget)
+    return best_window(window, windows, budget, max_steal)
 
 
 def host_steal() -> tuple[int, int] | None:
@@ -134,9 +135,9 @@ def timed(n: int, substeps: int, t0: float, c0: float, steal0: tuple[int, int] |
     return out
 
 
-def best_window(window, windows: int, budget: float) -> dict:
+def best_window(window, windows: int, budget: float, max_steal: float = 1.0) -> dict:
     """The fastest of up to `windows` runs of window() (each from the scene's start: the same substeps timed)
-    whose host steal is within --max-steal (any, if none is), with the first and all windows' rates beside it;
+    whose host steal is within `max_steal` (any, if none is), with the first and all windows' rates beside it;
     no window begins once `budget` seconds have gone on them (at least one runs).
 
     Python's timeit takes the fastest of its repeats for the same reason: a slower one is the machine's doing.
@@ -149,12 +150,9 @@ def best_window(window, windows: int, budget: float) -> dict:
     runs, t0 = [], time.perf_counter()
     while len(runs) < max(1, windows) and (not runs or time.perf_counter() - t0 < budget):
         runs.append(window())
-    calm = [r for r in runs if (r.get("steal") or 0.0) <= MAX_STEAL[0]] or runs
+    calm = [r for r in runs if (r.get("steal") or 0.0) <= max_steal] or runs
     best = max(calm, key=lambda r: r["rate"])
     return dict(best, first_rate=runs[0]["rate"], window_rates=[r["rate"] for r in runs])
-
-
-MAX_STEAL = [0.05]  # --max-steal, as the workers see it
 
 
 # ---------------------------------------------------------------- this engine
@@ -225,7 +223,7 @@ def engine_simulation(row: str, threads: int):
 
 
 def run_engine(row: str, threads: int, substeps: int, windows: int = 1, budget: float = 0.0,
-               rounds: int = 0) -> dict:
+               rounds: int = 0, max_steal: float = 1.0) -> dict:
     """The engine's rate over `substeps` after 21, the best of `windows` (best_window); at more than one thread
     with the owned schedule, also `rounds` of in-process windows (in_process)."""
     import taichi as ti
@@ -250,7 +248,7 @@ def run_engine(row: str, threads: int, substeps: int, windows: int = 1, budget: 
         state["sim"], state["owned"] = sim, owned
         return out
 
-    out = best_window(window, windows, budget)
+    out = best_window(window, windows, budget, max_steal)
     schedule = ("serial" if threads == 1 else
                 "owned" if state["owned"] is not None else "pool")  # pool: threads not pinned
     out = dict(out, startup=state["startup"], schedule=schedule)
@@ -296,16 +294,13 @@ def measure_unstolen(kind: str, row: str, threads: int, substeps: int, max_steal
     return dict(out, retries=k)
 
 
-WINDOWS = {"windows": 5, "budget": 3.0, "rounds": 3}  # each worker's windows (--windows, --window-budget,
-# --rounds)
+WORKER_ARGS: list[str] = []  # the driver's --windows, --window-budget, --rounds and --max-steal, for its workers
 
 
 def worker_cmd(kind: str, row: str, threads: int, substeps: int, tree: str | None = None) -> list[str]:
     tree = str(Path(tree or Path(__file__).resolve().parents[1]).resolve())  # default: this checkout
     return [sys.executable, __file__, "--worker", kind, "--row", row, "--threads", str(threads),
-            "--substeps", str(substeps), "--tree", tree, "--windows", str(WINDOWS["windows"]),
-            "--window-budget", str(WINDOWS["budget"]), "--rounds", str(WINDOWS["rounds"]),
-            "--max-steal", str(MAX_STEAL[0])]
+            "--substeps", str(substeps), "--tree", tree, *WORKER_ARGS]
 
 
 def measure(kind: str, row: str, threads: int, substeps: int, tree: str | None = None) -> dict:
@@ -363,16 +358,17 @@ def main(argv=None) -> int:
     ap.add_argument("--row", choices=list(ROWS), help=argparse.SUPPRESS)
     ap.add_argument("--tree", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
-    WINDOWS.update(windows=args.windows, budget=args.window_budget, rounds=args.rounds)
-    MAX_STEAL[0] = args.max_steal
+    WORKER_ARGS[:] = ["--windows", str(args.windows), "--window-budget", str(args.window_budget),
+                      "--rounds", str(args.rounds), "--max-steal", str(args.max_steal)]
     if args.worker:
         if args.tree:
             use_checkout(args.tree)
         if args.worker == "reference":
-            out = run_reference(args.row, args.threads[0], args.substeps, args.windows, args.window_budget)
+            out = run_reference(args.row, args.threads[0], args.substeps, args.windows, args.window_budget,
+                                args.max_steal)
         else:
             out = run_engine(args.row, args.threads[0], args.substeps, args.windows, args.window_budget,
-                             args.rounds)
+                             args.rounds, args.max_steal)
         print(json.dumps(out))
         return 0
     load_before = os.getloadavg()

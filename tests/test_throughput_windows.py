@@ -20,7 +20,7 @@ def windows_of(records):
 def test_fastest_calm_window_counts_with_first_and_all_beside_it():
     window, calls = windows_of([{"rate": 2.0, "steal": 0.0}, {"rate": 9.0, "steal": 0.5},
                                 {"rate": 5.0, "steal": 0.01}, {"rate": 3.0}])
-    out = throughput.best_window(window, windows=4, budget=60.0)
+    out = throughput.best_window(window, windows=4, budget=60.0, max_steal=0.05)
     assert len(calls) == 4
     assert out["rate"] == 5.0  # 9.0 had half the CPUs stolen: the host's, not the code's
     assert out["first_rate"] == 2.0 and out["window_rates"] == [2.0, 9.0, 5.0, 3.0]
@@ -28,7 +28,7 @@ def test_fastest_calm_window_counts_with_first_and_all_beside_it():
 
 def test_every_window_stolen_keeps_the_fastest_and_its_steal_for_a_rerun():
     window, _ = windows_of([{"rate": 2.0, "steal": 0.2}, {"rate": 4.0, "steal": 0.3}])
-    out = throughput.best_window(window, windows=2, budget=60.0)
+    out = throughput.best_window(window, windows=2, budget=60.0, max_steal=0.05)
     assert out["rate"] == 4.0 and out["steal"] == 0.3  # measure_unstolen then runs it again
 
 
