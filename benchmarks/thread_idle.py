@@ -62,18 +62,15 @@ def poll_rate() -> float:
 
 
 def in_process(sim, owned, dt: float, threads: int, substeps: int, rounds: int) -> list[float]:
-    """Rounds of windows of `substeps` at 1, T, T and 1 owned-schedule threads: T threads' rate over one's,
-    per round."""
-    def window(t: int) -> float:
+    """throughput.in_process's rounds (windows at 1, T, T and 1 owned-schedule threads), each window here the
+    next `substeps` of the same run rather than a new one from the scene's start."""
+    def window(t: int) -> dict:
         owned.n_threads[None] = t
         n0, t0 = sim.step_count, time.perf_counter()
         sim.advance(sim.t + substeps * dt)
-        return (sim.step_count - n0) / (time.perf_counter() - t0)
+        return {"rate": (sim.step_count - n0) / (time.perf_counter() - t0)}
 
-    ratios = []
-    for _ in range(rounds):
-        one, many, many2, one2 = window(1), window(threads), window(threads), window(1)
-        ratios.append((many + many2) / (one + one2))
+    ratios = throughput.in_process(window, threads, rounds, budget=float("inf"))
     owned.n_threads[None] = threads
     return ratios
 
